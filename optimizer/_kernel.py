@@ -1,0 +1,209 @@
+"""Compiled swarm evaluation: profile, dynamics, cost integral and continuous torque peaks.
+
+The kernel compiles the very functions the NumPy code uses (``profile.phase`` and
+``dynamics.torque_from_trig``), so the two paths cannot drift apart; tests compare them.
+
+Per particle it samples the cycle [0, T] (T = min(t_k, horizon)) on N = 2·⌈T / (2·dt)⌉ equal
+intervals of h = T / N <= dt and integrates M_i² with composite Simpson's rule. The samples are
+computed one array pass at a time (profile, trigonometry, torque) so that the compiler can
+vectorise them.
+
+Peaks of |M_i| are then made continuous: every sampled local maximum at or above
+``refine_from[i]`` is refined by a golden-section search over the two intervals around it, which
+converges to the true maximum of the piecewise smooth, locally unimodal torque, kinks included.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .dynamics import torque_from_trig
+from .profile import phase
+
+_phase = numba.njit(inline="always", cache=True, fastmath=True)(phase)
+_torque = numba.njit(inline="always", cache=True, fastmath=True)(torque_from_trig)
+
+# Golden-section iterations: shrink a 2·dt bracket by 0.618⁶⁰ ≈ 3e-13, far below 1e-12 s.
+_GOLDEN_ITERS = 60
+_INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+@numba.njit(inline="always", cache=True, fastmath=True)
+def _joint_at(t, t0, v, ta, tz, s):
+    """Displacement from A, velocity and acceleration of one joint at time t (scalars)."""
+    if v <= 0.0 or s == 0.0:
+        return 0.0, 0.0, 0.0
+    delta = abs(s) / v
+    sgn = 1.0 if s > 0.0 else -1.0
+    tau = t - t0
+    if tau >= delta + 2.0 * ta + tz:
+        return s, 0.0, 0.0
+    p0, v0, a0 = _phase(tau, v, ta, tz)
+    p1, v1, a1 = _phase(tau - delta, v, ta, tz)
+    return sgn * (p0 - p1), sgn * (v0 - v1), sgn * (a0 - a1)
+
+
+@numba.njit(inline="always", cache=True, fastmath=True)
+def _fill(m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
+    """One joint's q, qd, qdd at the samples i·h, i < m, written into q, qd, qdd."""
+    if v <= 0.0 or s == 0.0:
+        for i in range(m):
+            q[i] = q0
+            qd[i] = 0.0
+            qdd[i] = 0.0
+        return
+    delta = abs(s) / v
+    sgn = 1.0 if s > 0.0 else -1.0
+    for i in range(m):
+        tau = i * h - t0
+        p0, v0, a0 = _phase(tau, v, ta, tz)
+        p1, v1, a1 = _phase(tau - delta, v, ta, tz)
+        q[i] = q0 + sgn * (p0 - p1)
+        qd[i] = sgn * (v0 - v1)
+        qdd[i] = sgn * (a0 - a1)
+    t_end = t0 + delta + 2.0 * ta + tz
+    first = max(0, int(math.ceil((t_end) / h)) - 1) if h > 0.0 else m
+    for i in range(first, m):
+        if i * h - t0 >= delta + 2.0 * ta + tz:
+            q[i] = q0 + s
+            qd[i] = 0.0
+            qdd[i] = 0.0
+
+
+@numba.njit(cache=True, fastmath=True)
+def _abs_torque(t, j, xp, qa, s, ta, tz, k):
+    d1, qd1, qdd1 = _joint_at(t, xp[3], xp[0], ta[0], tz[0], s[0])
+    d2, qd2, qdd2 = _joint_at(t, xp[4], xp[1], ta[1], tz[1], s[1])
+    d3, qd3, qdd3 = _joint_at(t, xp[5], xp[2], ta[2], tz[2], s[2])
+    q2 = qa[1] + d2
+    q3 = qa[2] + d3
+    m = _torque(k, math.sin(q2), math.cos(q2), math.sin(q3), math.cos(q3),
+                qd1, qd2, qd3, qdd1, qdd2, qdd3)
+    return abs(m[j])
+
+
+@numba.njit(cache=True, fastmath=True)
+def _golden_max(lo, hi, j, xp, qa, s, ta, tz, k):
+    a = lo
+    b = hi
+    c = b - _INVPHI * (b - a)
+    d = a + _INVPHI * (b - a)
+    fc = _abs_torque(c, j, xp, qa, s, ta, tz, k)
+    fd = _abs_torque(d, j, xp, qa, s, ta, tz, k)
+    for _ in range(_GOLDEN_ITERS):
+        if fc >= fd:
+            b = d
+            d = c
+            fd = fc
+            c = b - _INVPHI * (b - a)
+            fc = _abs_torque(c, j, xp, qa, s, ta, tz, k)
+        else:
+            a = c
+            c = d
+            fc = fd
+            d = a + _INVPHI * (b - a)
+            fd = _abs_torque(d, j, xp, qa, s, ta, tz, k)
+    if fc >= fd:
+        return fc, c
+    return fd, d
+
+
+@numba.njit(cache=True, fastmath=True)
+def cycle_end(xp, s, ta, tz):
+    """t_k of one particle [s]; inf if a joint that must move never starts."""
+    t_end = 0.0
+    for j in range(3):
+        if s[j] != 0.0:
+            if xp[j] > 0.0:
+                t_end = max(t_end, xp[3 + j] + abs(s[j]) / xp[j] + 2.0 * ta[j] + tz[j])
+            else:
+                t_end = math.inf
+    return t_end
+
+
+@numba.njit(parallel=True, cache=True, fastmath=True)
+def evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
+                   out_p, out_peak, out_tpeak, out_speak):
+    """Fill the cost integrals and the peak torques of a swarm.
+
+    Args:
+      x: (n, 6) decision vectors (v [rad/s], t0 [s]).
+      qa: (3,) joint angles at A [rad].  s: (3,) signed paths [rad].
+      ta, tz: (n, 3) ramp constants per particle and joint [s].
+      k: (8,) dynamics coefficients.
+      dt: largest integration step [s].  horizon: latest time integrated [s].
+      refine_from: (3,) refine sampled local maxima of |M_i| at or above this [N·m].
+      out_p: (n, 3) ∫ M_i² dt [N²·m²·s].
+      out_peak: (n, 3) max |M_i| over the continuous cycle [N·m] (exact where refined).
+      out_tpeak: (n, 3) time of that maximum [s].
+      out_speak: (n, 3) max |M_i| over the samples only [N·m].
+    """
+    n = x.shape[0]
+    for ip in numba.prange(n):
+        xp = x[ip]
+        tap = ta[ip]
+        tzp = tz[ip]
+        big_t = min(cycle_end(xp, s, tap, tzp), horizon)
+        n_int = 2 * max(1, int(math.ceil(big_t / (2.0 * dt))))
+        h = big_t / n_int
+        m = n_int + 1
+        buf = np.empty((9, m))
+        for j in range(3):
+            _fill(m, h, xp[3 + j], xp[j], tap[j], tzp[j], s[j], qa[j],
+                  buf[3 * j], buf[3 * j + 1], buf[3 * j + 2])
+        trig = np.empty((4, m))
+        for i in range(m):
+            trig[0, i] = math.sin(buf[3, i])
+            trig[1, i] = math.cos(buf[3, i])
+            trig[2, i] = math.sin(buf[6, i])
+            trig[3, i] = math.cos(buf[6, i])
+        mag = np.empty((3, m))
+        acc0 = 0.0
+        acc1 = 0.0
+        acc2 = 0.0
+        for i in range(m):
+            t1, t2, t3 = _torque(k, trig[0, i], trig[1, i], trig[2, i], trig[3, i],
+                                 buf[1, i], buf[4, i], buf[7, i], buf[2, i], buf[5, i], buf[8, i])
+            wgt = 2.0 + 2.0 * (i & 1)
+            acc0 += wgt * t1 * t1
+            acc1 += wgt * t2 * t2
+            acc2 += wgt * t3 * t3
+            mag[0, i] = abs(t1)
+            mag[1, i] = abs(t2)
+            mag[2, i] = abs(t3)
+        # Simpson: weights 1, 4, 2, ..., 4, 1; the loop gave the two ends 2.
+        acc0 -= mag[0, 0] ** 2 + mag[0, m - 1] ** 2
+        acc1 -= mag[1, 0] ** 2 + mag[1, m - 1] ** 2
+        acc2 -= mag[2, 0] ** 2 + mag[2, m - 1] ** 2
+        out_p[ip, 0] = acc0 * h / 3.0
+        out_p[ip, 1] = acc1 * h / 3.0
+        out_p[ip, 2] = acc2 * h / 3.0
+        for j in range(3):
+            pk = 0.0
+            tpk = 0.0
+            for i in range(m):
+                if mag[j, i] > pk:
+                    pk = mag[j, i]
+                    tpk = i * h
+            out_speak[ip, j] = pk
+            if pk >= refine_from[j] and h > 0.0:
+                for i in range(m):
+                    a = mag[j, i]
+                    if a < refine_from[j]:
+                        continue
+                    # the first sample of a plateau stands for the whole plateau
+                    if i > 0 and mag[j, i - 1] >= a:
+                        continue
+                    if i < m - 1 and mag[j, i + 1] > a:
+                        continue
+                    lo = max(0.0, (i - 1) * h)
+                    hi = min(big_t, (i + 1) * h)
+                    val, tv = _golden_max(lo, hi, j, xp, qa, s, tap, tzp, k)
+                    if val > pk:
+                        pk = val
+                        tpk = tv
+            out_peak[ip, j] = pk
+            out_tpeak[ip, j] = tpk

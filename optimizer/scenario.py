@@ -1,0 +1,409 @@
+"""Scenario files: a work cycle described in TOML, validated field by field.
+
+Every field has a type, a range, a unit and a default (the paper's scenario); see
+``FIELDS`` and ``assets/paper.toml``. Any problem with a file raises :class:`ScenarioError`
+whose one-line message names the field and the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .kinematics import UnreachableError, inverse_kinematics
+from .objective import Problem
+from .params import ArmParams
+
+__all__ = ["ScenarioError", "Scenario", "SearchSettings", "ValidationSettings", "load", "loads",
+           "FIELDS", "DEFAULT_SCENARIO", "to_toml"]
+
+#: The paper's scenario, shipped with the package.
+DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "assets" / "paper.toml"
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message names the field and the reason."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Field:
+    kind: str  # float, int, bool, str, vec3 (scalar or 3 numbers), mat33, vec3s (exactly 3)
+    default: Any
+    unit: str = ""
+    doc: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+
+
+_PAPER = ArmParams()
+
+#: section -> key -> Field. Defaults are the paper's scenario (spec §1-6).
+FIELDS: dict[str, dict[str, Field]] = {
+    "": {
+        "name": Field("str", "paper", doc="scenario name, used in run folder names"),
+        "description": Field("str", "", doc="free text"),
+        "seed": Field("int", 1, lo=0, doc="seed of numpy.random.default_rng for the search"),
+    },
+    "robot": {
+        "mjcf": Field("str", "", doc="MJCF file to read the arm from (relative to the scenario); "
+                      "when set, the other robot fields except payload must be left out"),
+        "lengths": Field("vec3s", _PAPER.lengths, "m", "link lengths l1, l2, l3", lo=0, lo_open=True),
+        "masses": Field("vec3s", _PAPER.masses, "kg", "link masses m1, m2, m3", lo=0),
+        "com": Field("vec3s", _PAPER.com, "m", "centre of mass of each link from its proximal joint", lo=0),
+        "inertia": Field("mat33", [list(r) for r in _PAPER.inertia], "kg·m²",
+                         "inertia diagonals (Ixx, Iyy, Izz) of each link about its centre of mass; "
+                         "z along the link, y along the joint axis", lo=0),
+        "payload": Field("float", _PAPER.payload, "kg", "point mass at the end effector", lo=0),
+        "gravity": Field("float", _PAPER.gravity, "m/s²", "gravitational acceleration", lo=0),
+    },
+    "task": {
+        "start": Field("point", {"joints": [-0.266, -0.607, -1.928]}, "rad or m",
+                       "point A: {joints = [φ1, φ2, φ3]} or {point = [x, y, z], reach = ±1, elbow = ±1}"),
+        "end": Field("point", {"joints": [1.004, 0.507, 1.676]}, "rad or m", "point B, as start"),
+    },
+    "motion": {
+        "t_accel": Field("vec3", 0.05, "s", "jerk time t_a per joint", lo=0, lo_open=True),
+        "t_const": Field("vec3", 0.1, "s", "constant-acceleration time t_z per joint", lo=0),
+    },
+    "limits": {
+        "velocity": Field("vec3", 1.15, "rad/s", "v_max per joint", lo=0, lo_open=True),
+        "torque": Field("vec3", [10.0, 50.0, 30.0], "N·m", "M_max per joint", lo=0, lo_open=True),
+        "cycle_time": Field("float", 10.0, "s", "cycle-time cap t^(k)", lo=0, lo_open=True),
+        "torque_reserve": Field("float", 0.0, "", "fraction of each torque limit held back from "
+                                "the search, as headroom for feedback and model mismatch",
+                                lo=0, hi=1, hi_open=True),
+    },
+    "objective": {
+        "weights": Field("vec3", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0),
+        "dt": Field("float", 0.005, "s", "largest integration step", lo=0, lo_open=True, hi=1.0),
+    },
+    "search": {
+        "algorithm": Field("str", "default", doc="'default' or 'paper'", choices=("default", "paper")),
+        "particles": Field("int", 500, doc="swarm size", lo=2, hi=100_000),
+        "iterations": Field("int", 75, doc="iteration budget", lo=1, hi=1_000_000),
+        "max_evaluations": Field("int", 37_500, doc="evaluation budget", lo=1),
+        "topology": Field("str", "global", doc="'global' or 'ring' (local best, paper only)",
+                          choices=("global", "ring")),
+        "chi": Field("float", 0.8, doc="constriction factor χ", lo=0, lo_open=True),
+        "inertia": Field("float", 0.6, doc="inertia weight w", lo=0),
+        "c1": Field("float", 2.1, doc="cognitive coefficient", lo=0),
+        "c2": Field("float", 2.0, doc="social coefficient", lo=0),
+        "alpha": Field("float", 100.0, doc="penalty factor α", lo=0),
+        "step_velocity": Field("float", 0.1, "rad/s", "V_max of the three velocities", lo=0, lo_open=True),
+        "step_time": Field("float", 0.5, "s", "V_max of the three start times", lo=0, lo_open=True),
+    },
+    "validation": {
+        "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=0, lo_open=True, hi=0.1),
+        "kp": Field("vec3", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0),
+        "kd": Field("vec3", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0),
+        "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0),
+        "max_final_error": Field("float", 1e-3, "m", "largest end-effector error at t_k", lo=0),
+        "saturation_tolerance": Field("float", 0.05, "N·m",
+                                      "largest commanded excess over a limit that the drive may clip", lo=0),
+        "max_torque_deviation": Field("float", 0.5, "N·m",
+                                      "largest applied minus analytic torque allowed", lo=0),
+        "fail_on_contact": Field("bool", False, doc="fail when the arm touches the floor or itself"),
+        "settle_time": Field("float", 0.0, "s", "time simulated after t_k", lo=0),
+    },
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchSettings:
+    algorithm: str
+    particles: int
+    iterations: int
+    max_evaluations: int
+    topology: str
+    chi: float
+    inertia: float
+    c1: float
+    c2: float
+    alpha: float
+    step_velocity: float
+    step_time: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ValidationSettings:
+    timestep: float
+    kp: tuple[float, float, float]
+    kd: tuple[float, float, float]
+    max_tracking_error: float
+    max_final_error: float
+    saturation_tolerance: float
+    max_torque_deviation: float
+    fail_on_contact: bool
+    settle_time: float
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scenario:
+    """A fully resolved scenario.
+
+    Attributes:
+      name, description, seed: from the file.
+      problem: the optimisation problem (arm, points, motion, limits, weights, dt).
+      search: PSO settings.  validation: replay settings and thresholds.
+      mjcf: the MJCF file the arm was read from, or None.
+      source: the file read, or None for text.
+      resolved: the complete table of every field's value, as a TOML-ready dict.
+    """
+
+    name: str
+    description: str
+    seed: int
+    problem: Problem
+    search: SearchSettings
+    validation: ValidationSettings
+    mjcf: Path | None
+    source: Path | None
+    resolved: dict
+
+
+def _where(section: str, key: str) -> str:
+    return f"{section}.{key}" if section else key
+
+
+def _number(where: str, value, f: Field, integer=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+    if integer and not isinstance(value, int):
+        raise ScenarioError(f"{where}: expected an integer, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where}: must be finite, got {value!r}")
+    if f.lo is not None and (value < f.lo or (f.lo_open and value == f.lo)):
+        op = ">" if f.lo_open else ">="
+        raise ScenarioError(f"{where}: must be {op} {f.lo:g}, got {value!r}")
+    if f.hi is not None and (value > f.hi or (f.hi_open and value == f.hi)):
+        op = "<" if f.hi_open else "<="
+        raise ScenarioError(f"{where}: must be {op} {f.hi:g}, got {value!r}")
+    return value
+
+
+def _numbers(where: str, value, f: Field, n: int) -> list[float]:
+    if not isinstance(value, list) or len(value) != n:
+        raise ScenarioError(f"{where}: expected a list of {n} numbers, got {value!r}")
+    return [float(_number(f"{where}[{i}]", v, f)) for i, v in enumerate(value)]
+
+
+def _point(where: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where}: expected a table {{joints = [...]}} or {{point = [...], reach, elbow}}")
+    keys = set(value)
+    any_f = Field("float", 0)
+    if keys == {"joints"}:
+        return {"joints": _numbers(f"{where}.joints", value["joints"], any_f, 3)}
+    if keys == {"point", "reach", "elbow"}:
+        out = {"point": _numbers(f"{where}.point", value["point"], any_f, 3)}
+        for k in ("reach", "elbow"):
+            v = value[k]
+            if isinstance(v, bool) or v not in (1, -1):
+                raise ScenarioError(f"{where}.{k}: must be 1 or -1, got {v!r}")
+            out[k] = int(v)
+        return out
+    unknown = sorted(keys - {"joints", "point", "reach", "elbow"})
+    if unknown:
+        raise ScenarioError(f"{where}.{unknown[0]}: unknown key")
+    raise ScenarioError(f"{where}: give either joints, or point with reach and elbow")
+
+
+def _check(where: str, value, f: Field):
+    if f.kind == "float":
+        return float(_number(where, value, f))
+    if f.kind == "int":
+        return int(_number(where, value, f, integer=True))
+    if f.kind == "bool":
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if f.kind == "str":
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: expected a string, got {value!r}")
+        if f.choices and value not in f.choices:
+            raise ScenarioError(f"{where}: must be one of {', '.join(f.choices)}, got {value!r}")
+        return value
+    if f.kind == "vec3":
+        if isinstance(value, list):
+            return _numbers(where, value, f, 3)
+        return [float(_number(where, value, f))] * 3
+    if f.kind == "vec3s":
+        return _numbers(where, value, f, 3)
+    if f.kind == "mat33":
+        if not isinstance(value, list) or len(value) != 3:
+            raise ScenarioError(f"{where}: expected 3 rows of 3 numbers, got {value!r}")
+        return [_numbers(f"{where}[{i}]", row, f, 3) for i, row in enumerate(value)]
+    if f.kind == "point":
+        return _point(where, value)
+    raise AssertionError(f.kind)
+
+
+def _resolve_tables(data: dict) -> tuple[dict, set[tuple[str, str]]]:
+    """Check every field; return section -> key -> value with defaults, and the keys given."""
+    given: set[tuple[str, str]] = set()
+    out: dict[str, dict] = {s: {} for s in FIELDS}
+    for key, value in data.items():
+        if key in FIELDS and key != "":
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{key}: expected a table [{key}], got {value!r}")
+            for sub, subval in value.items():
+                if sub not in FIELDS[key]:
+                    raise ScenarioError(f"{key}.{sub}: unknown key")
+                out[key][sub] = _check(f"{key}.{sub}", subval, FIELDS[key][sub])
+                given.add((key, sub))
+        elif key in FIELDS[""]:
+            out[""][key] = _check(key, value, FIELDS[""][key])
+            given.add(("", key))
+        else:
+            raise ScenarioError(f"{key}: unknown key")
+    for section, fields in FIELDS.items():
+        for key, f in fields.items():
+            if key not in out[section]:
+                out[section][key] = _check(_where(section, key), f.default, f) if f.kind != "point" else f.default
+    return out, given
+
+
+def _resolve_point(where: str, spec: dict, arm: ArmParams) -> np.ndarray:
+    if "joints" in spec:
+        return np.array(spec["joints"], dtype=float)
+    try:
+        return inverse_kinematics(spec["point"], spec["reach"], spec["elbow"], arm, name=where)
+    except UnreachableError as e:
+        raise ScenarioError(str(e)) from None
+
+
+ArmLoader = Callable[[Path], ArmParams]
+
+
+def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None = None) -> Scenario:
+    """Parse and validate a scenario from TOML text.
+
+    Args:
+      text: the TOML document.
+      source: the file it came from; relative paths in it are taken from its folder.
+      arm_from_mjcf: reads ArmParams from an MJCF file; needed only when robot.mjcf is set.
+    """
+    where = source.name if source else "scenario"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{where}: not valid TOML: {e}") from None
+    t, given = _resolve_tables(data)
+    robot = t["robot"]
+    mjcf: Path | None = None
+    if robot["mjcf"]:
+        clash = sorted(k for (s, k) in given if s == "robot" and k not in ("mjcf", "payload"))
+        if clash:
+            raise ScenarioError(f"robot.{clash[0]}: cannot be given together with robot.mjcf")
+        base = source.parent if source else Path.cwd()
+        mjcf = (base / robot["mjcf"]).resolve()
+        if not mjcf.is_file():
+            raise ScenarioError(f"robot.mjcf: no such file {str(mjcf)!r}")
+        if arm_from_mjcf is None:
+            raise ScenarioError("robot.mjcf: reading an MJCF needs the simulator (use the workcycle CLI)")
+        try:
+            arm = arm_from_mjcf(mjcf)
+        except ValueError as e:
+            raise ScenarioError(f"robot.mjcf: {e}") from None
+        if ("robot", "payload") in given:
+            arm = arm.replace(payload=robot["payload"])
+        robot.update(lengths=list(arm.lengths), masses=list(arm.masses), com=list(arm.com),
+                     inertia=[list(r) for r in arm.inertia], payload=arm.payload, gravity=arm.gravity)
+    else:
+        try:
+            arm = ArmParams(lengths=robot["lengths"], masses=robot["masses"], com=robot["com"],
+                            inertia=robot["inertia"], payload=robot["payload"], gravity=robot["gravity"])
+        except ValueError as e:
+            raise ScenarioError(f"robot.{e}") from None
+    q_a = _resolve_point("task.start", t["task"]["start"], arm)
+    q_b = _resolve_point("task.end", t["task"]["end"], arm)
+    lim, mot, obj = t["limits"], t["motion"], t["objective"]
+    if obj["dt"] > lim["cycle_time"]:
+        raise ScenarioError("objective.dt: must not exceed limits.cycle_time")
+    if sum(obj["weights"]) <= 0:
+        raise ScenarioError("objective.weights: at least one weight must be positive")
+    problem = Problem(
+        arm=arm, q_start=q_a, q_end=q_b, t_accel=mot["t_accel"], t_const=mot["t_const"],
+        v_max=lim["velocity"], torque_limit=lim["torque"], cycle_cap=lim["cycle_time"],
+        weights=obj["weights"], dt=obj["dt"], torque_reserve=lim["torque_reserve"],
+    )
+    fastest = np.abs(problem.path) / problem.v_max + 2 * problem.t_accel + problem.t_const
+    slow = np.flatnonzero((problem.path != 0) & (fastest > problem.cycle_cap))
+    if slow.size:
+        i = int(slow[0])
+        raise ScenarioError(
+            f"limits.cycle_time: joint {i + 1} needs at least {fastest[i]:.4g} s at its velocity "
+            f"limit, more than the cap of {problem.cycle_cap:g} s")
+    val = t["validation"]
+    resolved = {s: dict(v) for s, v in t.items() if s}
+    resolved.update(t[""])
+    resolved["task"] = {"start": {"joints": [float(a) for a in q_a]},
+                        "end": {"joints": [float(a) for a in q_b]}}
+    # The resolved copy carries the arm's numbers, whatever file they were read from.
+    resolved["robot"].pop("mjcf")
+    return Scenario(
+        name=t[""]["name"],
+        description=t[""]["description"],
+        seed=t[""]["seed"],
+        problem=problem,
+        search=SearchSettings(**t["search"]),
+        validation=ValidationSettings(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in val.items()}),
+        mjcf=mjcf,
+        source=source,
+        resolved=resolved,
+    )
+
+
+def load(path: str | Path | None = None, arm_from_mjcf: ArmLoader | None = None) -> Scenario:
+    """Load a scenario file; None loads the paper's scenario shipped in assets/."""
+    p = DEFAULT_SCENARIO if path is None else Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario: no such file {str(p)!r}") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"scenario: {str(p)!r} is a folder, not a file") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"scenario: {str(p)!r} is not UTF-8 text") from None
+    except OSError as e:
+        raise ScenarioError(f"scenario: cannot read {str(p)!r}: {e.strerror}") from None
+    return loads(text, source=p.resolve(), arm_from_mjcf=arm_from_mjcf)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(a)}" for k, a in v.items()) + " }"
+    raise TypeError(type(v))
+
+
+def to_toml(resolved: dict) -> str:
+    """Write a resolved scenario table back as TOML (top-level keys first, then sections)."""
+    lines = []
+    for k, v in resolved.items():
+        if not isinstance(v, dict):
+            lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in resolved.items():
+        if isinstance(v, dict):
+            lines.append("")
+            lines.append(f"[{k}]")
+            for kk, vv in v.items():
+                lines.append(f"{kk} = {_toml_value(vv)}")
+    return "\n".join(lines) + "\n"
