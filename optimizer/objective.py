@@ -251,7 +251,8 @@ class Problem:
         sigma[:, 15:18] = np.where(self.path == 0.0, 0.0, sigma[:, 15:18])
         return Evaluation(
             x=x,
-            f=p @ self.weights,
+            # elementwise, so that a particle's f does not depend on the batch it is in
+            f=p[:, 0] * self.weights[0] + p[:, 1] * self.weights[1] + p[:, 2] * self.weights[2],
             P=p,
             sigma=sigma,
             cycle_time=tm.cycle_time,

@@ -55,9 +55,9 @@ FIELDS: dict[str, dict[str, Field]] = {
     "robot": {
         "mjcf": Field("str", "", doc="MJCF file to read the arm from (relative to the scenario); "
                       "when set, the other robot fields except payload must be left out"),
-        "lengths": Field("vec3s", _PAPER.lengths, "m", "link lengths l1, l2, l3", lo=0, lo_open=True),
-        "masses": Field("vec3s", _PAPER.masses, "kg", "link masses m1, m2, m3", lo=0),
-        "com": Field("vec3s", _PAPER.com, "m", "centre of mass of each link from its proximal joint", lo=0),
+        "lengths": Field("vec3s", list(_PAPER.lengths), "m", "link lengths l1, l2, l3", lo=0, lo_open=True),
+        "masses": Field("vec3s", list(_PAPER.masses), "kg", "link masses m1, m2, m3", lo=0),
+        "com": Field("vec3s", list(_PAPER.com), "m", "centre of mass of each link from its proximal joint", lo=0),
         "inertia": Field("mat33", [list(r) for r in _PAPER.inertia], "kg·m²",
                          "inertia diagonals (Ixx, Iyy, Izz) of each link about its centre of mass; "
                          "z along the link, y along the joint axis", lo=0),
