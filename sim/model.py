@@ -1,0 +1,393 @@
+"""One description of the robot: the MJCF in ``assets/arm.xml`` and the analytic
+:class:`optimizer.params.ArmParams` cannot drift apart silently.
+
+* :func:`params_from_model` reads the analytic parameters back from a compiled MuJoCo model, by
+  name (``model.joint("j2")``, ``model.body("link3")``, ``model.actuator("m2")``), and rejects
+  with a one-line :class:`ValueError` a model that is not a chain of the paper's shape.
+* :func:`build_model` goes the other way: it loads the MJCF with :class:`mujoco.MjSpec` and
+  applies every parameter of a scenario in code (lengths, masses, centres of mass, inertias,
+  payload, gravity, torque limits, time step) plus the plant effects the analytic model leaves
+  out (joint damping, dry friction, rotor armature), never by copying XML.
+
+The chain (spec §1): bodies ``link1`` (child of the world, at the origin), ``link2`` at
+(0, 0, l1) in link1, ``link3`` at (0, 0, l2) in link2 and ``payload`` (no joint, a point mass) at
+(0, 0, l3) in link3, all with identity orientation; hinge ``j1`` about z in link1, ``j2`` and
+``j3`` about y in link2 and link3, each at its body's origin; site ``ee`` at the payload; motors
+``m1``..``m3`` on ``j1``..``j3`` with gear 1 and a symmetric force range, the torque limit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from optimizer.params import ArmParams
+
+__all__ = [
+    "ARM_XML",
+    "JOINTS",
+    "LINKS",
+    "ACTUATORS",
+    "Plant",
+    "params_from_model",
+    "params_from_mjcf",
+    "torque_limits_from_model",
+    "build_model",
+]
+
+#: The MJCF of the paper's arm.
+ARM_XML = Path(__file__).resolve().parent.parent / "assets" / "arm.xml"
+
+JOINTS = ("j1", "j2", "j3")
+LINKS = ("link1", "link2", "link3")
+ACTUATORS = ("m1", "m2", "m3")
+PAYLOAD = "payload"
+EE_SITE = "ee"
+
+#: Joint axes in the link frames: j1 vertical, j2 and j3 along y (spec §1).
+_AXES = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0))
+
+# Geometry that should be exactly zero (positions off the link axis [m], quaternion components,
+# products of inertia relative to the largest moment) is accepted up to this round-off.
+_ROUNDOFF = 1e-12
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{float(a):.6g}" for a in np.ravel(v)) + ")"
+
+
+def _named(model: mujoco.MjModel, kind: str, name: str):
+    try:
+        return getattr(model, kind)(name)
+    except KeyError:
+        raise ValueError(f"{kind} {name!r}: missing from the model") from None
+
+
+def _quat_is_identity(q) -> bool:
+    q = np.asarray(q, dtype=float)
+    return bool(abs(q[0]) >= 1.0 - _ROUNDOFF and np.all(np.abs(q[1:]) <= _ROUNDOFF))
+
+
+def _on_axis(where: str, pos, what: str) -> float:
+    """The z of a point that must lie on the link's z axis."""
+    pos = np.asarray(pos, dtype=float)
+    if abs(pos[0]) > _ROUNDOFF or abs(pos[1]) > _ROUNDOFF:
+        raise ValueError(f"{where}: {what} must lie on the link's z axis, got {_fmt(pos)} m")
+    return float(pos[2])
+
+
+def _inertia_diagonal(where: str, inertia, iquat) -> tuple[float, float, float]:
+    """Diagonal of a body's inertia tensor in the body frame; rejects products of inertia."""
+    inertia = np.asarray(inertia, dtype=float)
+    if _quat_is_identity(iquat):
+        return tuple(float(a) for a in inertia)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(iquat, dtype=float))
+    rot = rot.reshape(3, 3)
+    full = rot @ np.diag(inertia) @ rot.T
+    off = full - np.diag(np.diag(full))
+    scale = max(float(np.max(inertia)), 1.0)
+    if np.max(np.abs(off)) > _ROUNDOFF * scale:
+        raise ValueError(
+            f"{where}: inertia tensor must be diagonal in the link frame (z along the link, y along "
+            f"the joint axis); its principal axes are rotated by quaternion {_fmt(iquat)}")
+    return tuple(float(a) for a in np.diag(full))
+
+
+def params_from_model(model: mujoco.MjModel) -> ArmParams:
+    """The analytic parameters of a compiled MuJoCo model of the arm.
+
+    Every quantity is read by name. The model must be the chain described in the module
+    docstring, with no joint damping, armature, friction, stiffness, limits or gravity
+    compensation, since the analytic model has none of them.
+
+    Raises:
+      ValueError: a one-line message naming the element and what is wrong with it.
+    """
+    if model.njnt != 3 or model.nq != 3 or model.nv != 3:
+        raise ValueError(f"model: expected 3 hinge joints, got {model.njnt} joints with "
+                         f"{model.nv} degrees of freedom")
+    expected_bodies = ("world",) + LINKS + (PAYLOAD,)
+    if model.nbody != len(expected_bodies):
+        names = [model.body(i).name for i in range(model.nbody)]
+        extra = [n for n in names if n not in expected_bodies]
+        what = f"extra body {extra[0]!r}" if extra else f"{model.nbody} bodies"
+        raise ValueError(f"model: expected the bodies {', '.join(expected_bodies[1:])} only, got {what}")
+
+    bodies = [_named(model, "body", name) for name in LINKS + (PAYLOAD,)]
+    parents = (0,) + tuple(b.id for b in bodies[:3])
+    for body, parent in zip(bodies, parents):
+        if int(body.parentid[0]) != parent:
+            want = model.body(parent).name
+            raise ValueError(f"body {body.name!r}: must be a child of {want!r}, "
+                             f"got {model.body(int(body.parentid[0])).name!r}")
+        if not _quat_is_identity(body.quat):
+            raise ValueError(f"body {body.name!r}: must not be rotated relative to its parent, "
+                             f"got quaternion {_fmt(body.quat)}")
+        if float(model.body_gravcomp[body.id]) != 0.0:
+            raise ValueError(f"body {body.name!r}: gravity compensation must be 0")
+
+    # Joint i sits at the origin of link i, about the axis of the convention.
+    for i, (name, body, axis) in enumerate(zip(JOINTS, bodies, _AXES)):
+        j = _named(model, "joint", name)
+        where = f"joint {name!r}"
+        if int(j.type[0]) != mujoco.mjtJoint.mjJNT_HINGE:
+            raise ValueError(f"{where}: must be a hinge, got {mujoco.mjtJoint(int(j.type[0])).name}")
+        if int(j.bodyid[0]) != body.id:
+            raise ValueError(f"{where}: must belong to body {body.name!r}, "
+                             f"got {model.body(int(j.bodyid[0])).name!r}")
+        if np.max(np.abs(j.pos)) > _ROUNDOFF:
+            raise ValueError(f"{where}: must sit at the origin of {body.name!r}, got {_fmt(j.pos)} m")
+        if np.max(np.abs(j.axis - np.array(axis))) > _ROUNDOFF:
+            raise ValueError(f"{where}: axis must be {_fmt(axis)} in {body.name!r}, got {_fmt(j.axis)}")
+        if bool(j.limited[0]):
+            raise ValueError(f"{where}: must not be limited (the analytic model has no joint limits)")
+        dof = int(j.dofadr[0])
+        for attr, value in (("damping", model.dof_damping[dof]),
+                            ("damping polynomial", np.max(np.abs(model.dof_dampingpoly[dof]))),
+                            ("armature", model.dof_armature[dof]),
+                            ("frictionloss", model.dof_frictionloss[dof]),
+                            ("stiffness", model.jnt_stiffness[j.id]),
+                            ("stiffness polynomial", np.max(np.abs(model.jnt_stiffnesspoly[j.id])))):
+            if float(value) != 0.0:
+                raise ValueError(f"{where}: {attr} must be 0 (the analytic model has none), got {float(value):g}")
+    if int(bodies[3].jntnum[0]) != 0:
+        raise ValueError(f"body {PAYLOAD!r}: must be fixed to link3 (no joint)")
+
+    # Lengths: each link's distal body sits on its axis.
+    if np.max(np.abs(bodies[0].pos)) > _ROUNDOFF:
+        raise ValueError(f"body 'link1': must sit at the world origin, got {_fmt(bodies[0].pos)} m")
+    lengths = []
+    for link, child in zip(bodies[:3], bodies[1:]):
+        length = _on_axis(f"body {child.name!r}", child.pos, "its origin")
+        if not length > 0:
+            raise ValueError(f"body {child.name!r}: must sit at a positive distance along "
+                             f"{link.name!r}'s z axis, got {length:g} m")
+        lengths.append(length)
+
+    masses, com, inertia = [], [], []
+    for body, length in zip(bodies[:3], lengths):
+        where = f"body {body.name!r}"
+        c = _on_axis(where, body.ipos, "the centre of mass")
+        if not 0.0 <= c <= length:
+            raise ValueError(f"{where}: centre of mass must lie on the link, in [0, {length:g}] m, got {c:g} m")
+        masses.append(float(body.mass[0]))
+        com.append(c)
+        inertia.append(_inertia_diagonal(where, body.inertia, body.iquat))
+
+    payload = bodies[3]
+    if np.max(np.abs(payload.ipos)) > _ROUNDOFF or np.max(np.abs(payload.inertia)) > _ROUNDOFF:
+        raise ValueError(f"body {PAYLOAD!r}: must be a point mass at its origin (zero inertia), got "
+                         f"centre {_fmt(payload.ipos)} m and inertia {_fmt(payload.inertia)} kg·m²")
+    site = _named(model, "site", EE_SITE)
+    if int(site.bodyid[0]) != payload.id or np.max(np.abs(site.pos)) > _ROUNDOFF:
+        raise ValueError(f"site {EE_SITE!r}: must sit at the origin of body {PAYLOAD!r}")
+
+    gravity = np.asarray(model.opt.gravity, dtype=float)
+    if abs(gravity[0]) > _ROUNDOFF or abs(gravity[1]) > _ROUNDOFF or gravity[2] > 0:
+        raise ValueError(f"option: gravity must point along -z, got {_fmt(gravity)} m/s²")
+    if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY:
+        raise ValueError("option: gravity must not be disabled")
+    if model.opt.density != 0 or model.opt.viscosity != 0:
+        raise ValueError("option: fluid forces (density, viscosity) must be 0")
+
+    torque_limits_from_model(model)  # the actuators must have the expected shape too
+    try:
+        return ArmParams(lengths=lengths, masses=masses, com=com, inertia=inertia,
+                         payload=float(payload.mass[0]), gravity=float(-gravity[2]))
+    except ValueError as e:
+        raise ValueError(f"model: {e}") from None
+
+
+def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
+    """Torque limits of the motors m1..m3.
+
+    Returns:
+      (3,) M_max per joint [N·m]: each motor's symmetric force range.
+    Raises:
+      ValueError: a motor is missing, drives the wrong joint, is not a plain unit-gear torque
+        motor, or has no symmetric force range (or a control range that differs from it).
+    """
+    if model.nu != 3:
+        raise ValueError(f"model: expected 3 actuators m1, m2, m3, got {model.nu}")
+    limits = np.empty(3)
+    for i, (name, joint) in enumerate(zip(ACTUATORS, JOINTS)):
+        a = _named(model, "actuator", name)
+        where = f"actuator {name!r}"
+        jid = _named(model, "joint", joint).id
+        if int(a.trntype[0]) != mujoco.mjtTrn.mjTRN_JOINT or int(a.trnid[0]) != jid:
+            raise ValueError(f"{where}: must drive joint {joint!r}")
+        plain = (int(a.dyntype[0]) == mujoco.mjtDyn.mjDYN_NONE
+                 and int(a.gaintype[0]) == mujoco.mjtGain.mjGAIN_FIXED
+                 and int(a.biastype[0]) == mujoco.mjtBias.mjBIAS_NONE
+                 and float(a.gainprm[0]) == 1.0
+                 and float(a.gear[0]) == 1.0 and not np.any(a.gear[1:])
+                 and float(model.actuator_armature[a.id]) == 0.0
+                 and float(model.actuator_damping[a.id]) == 0.0)
+        if not plain:
+            raise ValueError(f"{where}: must be a <motor> with gear 1 (torque equals control)")
+        lo, hi = (float(v) for v in a.forcerange)
+        if not (bool(a.forcelimited[0]) and hi > 0 and lo == -hi):
+            raise ValueError(f"{where}: needs a symmetric forcerange, the torque limit of {joint!r}; "
+                             f"got {'[%g, %g]' % (lo, hi) if a.forcelimited[0] else 'none'}")
+        if bool(a.ctrllimited[0]) and tuple(float(v) for v in a.ctrlrange) != (lo, hi):
+            raise ValueError(f"{where}: ctrlrange {_fmt(a.ctrlrange)} must equal forcerange {_fmt(a.forcerange)}")
+        limits[i] = hi
+    return limits
+
+
+def _one_line(message: str) -> str:
+    return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
+def params_from_mjcf(path: str | Path) -> ArmParams:
+    """Compile an MJCF file and read the arm from it (see :func:`params_from_model`).
+
+    Raises:
+      ValueError: the file is missing, not a MuJoCo model, or not a chain of this shape; the
+        message is one line.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"no such file {str(p)!r}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(p))
+    except ValueError as e:
+        raise ValueError(f"{p.name}: not a valid MuJoCo model: {_one_line(e)}") from None
+    return params_from_model(model)
+
+
+def _vec3(name: str, value, lo: float = 0.0) -> np.ndarray:
+    a = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+    if not np.all(np.isfinite(a)) or np.any(a < lo):
+        raise ValueError(f"{name}: expected finite values >= {lo:g}, got {_fmt(a)}")
+    return a
+
+
+@dataclasses.dataclass(frozen=True)
+class Plant:
+    """The robot that is simulated: an arm plus the joint effects the analytic model leaves out.
+
+    Attributes:
+      arm: the arm's parameters (payload included).
+      damping: (3,) viscous joint damping [N·m·s/rad].
+      frictionloss: (3,) dry joint friction [N·m].
+      armature: (3,) rotor inertia reflected to each joint [kg·m²].
+      mjcf: the MJCF to start from; None is assets/arm.xml.
+    """
+
+    arm: ArmParams
+    damping: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frictionloss: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    armature: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mjcf: Path | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("damping", "frictionloss", "armature"):
+            object.__setattr__(self, name, tuple(float(v) for v in _vec3(name, getattr(self, name))))
+
+    @property
+    def nominal(self) -> bool:
+        """True when the plant has none of the effects the analytic model leaves out."""
+        return not any(self.damping + self.frictionloss + self.armature)
+
+    def build(self, torque_limit, timestep: float, **kwargs) -> mujoco.MjModel:
+        """The MuJoCo model of this plant (see :func:`build_model`)."""
+        return build_model(self.arm, torque_limit, timestep, damping=self.damping,
+                           frictionloss=self.frictionloss, armature=self.armature,
+                           mjcf=self.mjcf, **kwargs)
+
+
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+def _rescale_link_geoms(body: mujoco.MjsBody, old: float, new: float) -> None:
+    """Stretch the capsules drawn along a link's z axis from length old to new."""
+    for g in body.geoms:
+        ft = np.asarray(g.fromto, dtype=float)
+        if np.all(np.isfinite(ft)) and not np.any(ft[[0, 1, 3, 4]]):
+            ft[[2, 5]] *= new / old
+            g.fromto = ft
+
+
+def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float = 0.001, *,
+                damping=0.0, frictionloss=0.0, armature=0.0, integrator: str = "rk4",
+                mjcf: str | Path | None = None) -> mujoco.MjModel:
+    """Compile the MuJoCo model of an arm, every parameter applied with MjSpec.
+
+    Args:
+      arm: lengths, masses, centres of mass, inertia diagonals, payload and gravity.
+      torque_limit: (3,) M_max per joint [N·m]; each motor's control and force range.
+      timestep: simulation time step [s].
+      damping: scalar or (3,) viscous joint damping [N·m·s/rad] (plant perturbation).
+      frictionloss: scalar or (3,) dry joint friction [N·m] (plant perturbation).
+      armature: scalar or (3,) rotor inertia reflected to each joint [kg·m²] (plant perturbation).
+      integrator: "rk4" (default, see sim/replay.py), "euler", "implicit" or "implicitfast".
+      mjcf: the MJCF to start from (it must have the chain's shape); None is assets/arm.xml.
+    Raises:
+      ValueError: bad arguments, or MuJoCo refuses the parameters (for example an inertia that
+        violates the triangle inequality); one line.
+    """
+    limits = _vec3("torque_limit", torque_limit)
+    if np.any(limits <= 0):
+        raise ValueError(f"torque_limit: expected positive values, got {_fmt(limits)}")
+    if not (math.isfinite(timestep) and timestep > 0):
+        raise ValueError(f"timestep: expected a positive number of seconds, got {timestep!r}")
+    if integrator not in _INTEGRATORS:
+        raise ValueError(f"integrator: expected one of {', '.join(_INTEGRATORS)}, got {integrator!r}")
+    damping, frictionloss, armature = (_vec3(n, v) for n, v in (
+        ("damping", damping), ("frictionloss", frictionloss), ("armature", armature)))
+
+    source = ARM_XML if mjcf is None else Path(mjcf)
+    try:
+        spec = mujoco.MjSpec.from_file(str(source))
+    except ValueError as e:
+        raise ValueError(f"{source.name}: not a valid MuJoCo model: {_one_line(e)}") from None
+    # The starting model must already be this chain: then every field set below exists.
+    try:
+        template = spec.compile()
+    except ValueError as e:
+        raise ValueError(f"{source.name}: MuJoCo cannot compile it: {_one_line(e)}") from None
+    old = params_from_model(template)
+
+    spec.option.timestep = float(timestep)
+    spec.option.integrator = _INTEGRATORS[integrator]
+    spec.option.gravity = [0.0, 0.0, -arm.gravity]
+    links = [spec.body(name) for name in LINKS]
+    distal = links[1:] + [spec.body(PAYLOAD)]
+    for i, (link, child) in enumerate(zip(links, distal)):
+        link.explicitinertial = True
+        link.mass = arm.masses[i]
+        link.ipos = [0.0, 0.0, arm.com[i]]
+        link.iquat = [1.0, 0.0, 0.0, 0.0]
+        link.fullinertia = [math.nan] + [0.0] * 5
+        link.inertia = list(arm.inertia[i])
+        child.pos = [0.0, 0.0, arm.lengths[i]]
+        _rescale_link_geoms(link, old.lengths[i], arm.lengths[i])
+    payload = spec.body(PAYLOAD)
+    payload.explicitinertial = True
+    payload.mass = arm.payload
+    payload.ipos = [0.0, 0.0, 0.0]
+    payload.inertia = [0.0, 0.0, 0.0]
+    for i, name in enumerate(JOINTS):
+        j = spec.joint(name)
+        j.damping = [damping[i], 0.0, 0.0]  # linear coefficient, then the polynomial terms
+        j.frictionloss = frictionloss[i]
+        j.armature = armature[i]
+    for i, name in enumerate(ACTUATORS):
+        a = spec.actuator(name)
+        a.ctrlrange = [-limits[i], limits[i]]
+        a.forcerange = [-limits[i], limits[i]]
+    try:
+        return spec.compile()
+    except ValueError as e:
+        raise ValueError(f"build_model: MuJoCo refuses the arm: {_one_line(e)}") from None

@@ -1,0 +1,217 @@
+"""The MJCF of the arm against spec §1 / Tab. 2, the parameter round trip, and rejection of
+models that are not this chain."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from optimizer.kinematics import end_effector, joint_positions
+from optimizer.params import PAPER_ARM, ArmParams
+from sim.model import (
+    ARM_XML,
+    Plant,
+    build_model,
+    params_from_mjcf,
+    params_from_model,
+    torque_limits_from_model,
+)
+
+# Geometry computed by MuJoCo and by the closed-form kinematics agree to round-off [m].
+_POSITION_ROUNDOFF = 1e-12
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(str(ARM_XML))
+
+
+def test_compiled_model_equals_spec_field_by_field(model):
+    p = params_from_model(model)
+    # spec §1 / Tab. 2, written out here rather than taken from PAPER_ARM.
+    assert p.lengths == (0.4, 1.0, 1.0)
+    assert p.masses == (0.9, 1.2, 1.0)
+    assert p.com == (0.2, 0.5, 0.5)
+    assert p.inertia == ((0.05, 0.03, 0.05), (0.1, 0.1, 0.002), (0.1, 0.1, 0.002))
+    assert p.payload == 2.0
+    assert p.gravity == 9.81
+    assert p == PAPER_ARM
+    np.testing.assert_array_equal(torque_limits_from_model(model), [10.0, 50.0, 30.0])
+
+
+def test_model_has_no_unmodelled_effects_and_a_home_key(model):
+    for name in ("j1", "j2", "j3"):
+        j = model.joint(name)
+        assert model.dof_damping[j.dofadr[0]] == 0
+        assert model.dof_armature[j.dofadr[0]] == 0
+        assert model.dof_frictionloss[j.dofadr[0]] == 0
+    home = model.key("home")
+    np.testing.assert_array_equal(home.qpos, [-0.266, -0.607, -1.928])
+    assert model.geom("floor").type[0] == mujoco.mjtGeom.mjGEOM_PLANE
+
+
+def test_kinematic_convention_matches_the_analytic_model(model):
+    """Site ee and the joint bodies sit where spec §1's formulas put them, on both branches."""
+    rng = np.random.default_rng(3)
+    d = mujoco.MjData(model)
+    for q in rng.uniform(-np.pi, np.pi, size=(50, 3)):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(model, d)
+        pts = joint_positions(q, PAPER_ARM)
+        np.testing.assert_allclose(d.site("ee").xpos, end_effector(q, PAPER_ARM), atol=_POSITION_ROUNDOFF, rtol=0)
+        np.testing.assert_allclose(d.body("link2").xpos, pts[1], atol=_POSITION_ROUNDOFF, rtol=0)
+        np.testing.assert_allclose(d.body("link3").xpos, pts[2], atol=_POSITION_ROUNDOFF, rtol=0)
+
+
+def test_smoke_steps_one_second_under_random_torques_without_warnings(model):
+    rng = np.random.default_rng(0)
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
+    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    steps = round(1.0 / model.opt.timestep)
+    for _ in range(steps):
+        d.ctrl[:] = rng.uniform(lo, hi)
+        mujoco.mj_step(model, d)
+    assert d.time == pytest.approx(1.0)
+    assert all(w.number == 0 for w in d.warning)
+    assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+    # The drives really clamp: a command beyond the limit applies exactly the limit.
+    d.ctrl[:] = [100.0, -100.0, 100.0]
+    mujoco.mj_forward(model, d)
+    np.testing.assert_array_equal(d.actuator_force, [10.0, -50.0, 30.0])
+
+
+def _random_arm(rng) -> ArmParams:
+    lengths = rng.uniform(0.2, 1.5, 3)
+    masses = rng.uniform(0.2, 3.0, 3)
+    com = lengths * rng.uniform(0.0, 1.0, 3)
+    # Physical inertia diagonals: a >= b and the triangle inequality b + c >= a holds.
+    inertia = []
+    for _ in range(3):
+        ixx = rng.uniform(0.01, 0.5)
+        iyy = rng.uniform(0.01, 0.5)
+        izz = rng.uniform(abs(ixx - iyy), ixx + iyy)
+        inertia.append((ixx, iyy, izz))
+    return ArmParams(lengths=lengths, masses=masses, com=com, inertia=inertia,
+                     payload=rng.uniform(0.0, 5.0), gravity=rng.uniform(0.0, 12.0))
+
+
+def test_round_trip_of_random_arms():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        p = _random_arm(rng)
+        limits = rng.uniform(1.0, 100.0, 3)
+        m = build_model(p, limits, timestep=0.002)
+        assert params_from_model(m) == p
+        np.testing.assert_array_equal(torque_limits_from_model(m), limits)
+        assert m.opt.timestep == 0.002
+
+
+def test_build_model_applies_plant_effects_and_moves_the_geometry():
+    arm = PAPER_ARM.replace(lengths=(0.5, 1.2, 0.8), payload=3.0)
+    plant = Plant(arm, damping=(0.1, 0.2, 0.3), frictionloss=0.05, armature=(0.0, 0.01, 0.02))
+    m = plant.build((10.0, 50.0, 30.0), 0.001)
+    np.testing.assert_array_equal(m.dof_damping, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(m.dof_frictionloss, [0.05, 0.05, 0.05])
+    np.testing.assert_array_equal(m.dof_armature, [0.0, 0.01, 0.02])
+    assert m.body("payload").mass[0] == 3.0
+    # The capsules follow the new lengths: link 3's runs from its joint to the payload.
+    g = m.geom("link3_visual")
+    assert g.size[1] == pytest.approx(0.4)  # half-length of a 0.8 m capsule
+    np.testing.assert_allclose(g.pos, [0.0, 0.0, 0.4])
+    # Such a plant is no longer the analytic model, and says so.
+    with pytest.raises(ValueError, match=re.escape("joint 'j1': damping must be 0 (the analytic model has none), got 0.1")):
+        params_from_model(m)
+
+
+def test_build_model_reports_what_mujoco_refuses():
+    bad = PAPER_ARM.replace(inertia=((0.05, 0.03, 0.05), (1.0, 0.1, 0.1), (0.1, 0.1, 0.002)))
+    with pytest.raises(ValueError, match=r"^build_model: MuJoCo refuses the arm: Error: inertia must satisfy A \+ B >= C"):
+        build_model(bad)
+    with pytest.raises(ValueError, match=re.escape("torque_limit: expected positive values, got (10, 0, 30)")):
+        build_model(PAPER_ARM, (10.0, 0.0, 30.0))
+
+
+def _edited(tmp_path: Path, old: str, new: str) -> Path:
+    text = ARM_XML.read_text(encoding="utf-8")
+    assert text.count(old) == 1, old
+    p = tmp_path / "arm.xml"
+    p.write_text(text.replace(old, new), encoding="utf-8")
+    return p
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('<joint name="j2" axis="0 1 0"/>', '<joint name="j2" axis="1 0 0"/>',
+         "joint 'j2': axis must be (0, 1, 0) in 'link2', got (1, 0, 0)"),
+        ('<joint name="j3" axis="0 1 0"/>', '<joint name="j3" type="slide" axis="0 1 0"/>',
+         "joint 'j3': must be a hinge, got mjJNT_SLIDE"),
+        ('<joint name="j3" axis="0 1 0"/>', '<joint name="j3" axis="0 1 0"/><joint name="j4" axis="1 0 0"/>',
+         "model: expected 3 hinge joints, got 4 joints with 4 degrees of freedom"),
+        ('<inertial pos="0 0 0.5" mass="1.2" diaginertia="0.1 0.1 0.002"/>',
+         '<inertial pos="0.1 0 0.5" mass="1.2" diaginertia="0.1 0.1 0.002"/>',
+         "body 'link2': the centre of mass must lie on the link's z axis, got (0.1, 0, 0.5) m"),
+        ('<inertial pos="0 0 0.5" mass="1.0" diaginertia="0.1 0.1 0.002"/>',
+         '<inertial pos="0 0 0.5" mass="1.0" diaginertia="0.1 0.1 0.002" euler="0 0.3 0"/>',
+         "body 'link3': inertia tensor must be diagonal in the link frame (z along the link, y along "
+         "the joint axis); its principal axes are rotated by quaternion (0.988771, 0, 0.149438, 0)"),
+        ('<body name="link3" pos="0 0 1">', '<body name="link3" pos="0 0 1" euler="0 0 0.5">',
+         "body 'link3': must not be rotated relative to its parent, got quaternion (0.968912, 0, 0, 0.247404)"),
+        ('<body name="payload" pos="0 0 1">', '<body name="payload" pos="0 0.1 1">',
+         "body 'payload': its origin must lie on the link's z axis, got (0, 0.1, 1) m"),
+        ('<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
+         '<inertial pos="0 0 0" mass="2" diaginertia="0.01 0.01 0.01"/>',
+         "body 'payload': must be a point mass at its origin (zero inertia), got centre (0, 0, 0) m "
+         "and inertia (0.01, 0.01, 0.01) kg·m²"),
+        ('<motor name="m2" joint="j2" gear="1" ctrlrange="-50 50" forcerange="-50 50"/>',
+         '<motor name="m2" joint="j3" gear="1" ctrlrange="-50 50" forcerange="-50 50"/>',
+         "actuator 'm2': must drive joint 'j2'"),
+        ('<motor name="m3" joint="j3" gear="1" ctrlrange="-30 30" forcerange="-30 30"/>',
+         '<motor name="m3" joint="j3" gear="1" ctrlrange="-30 30"/>',
+         "actuator 'm3': needs a symmetric forcerange, the torque limit of 'j3'; got none"),
+        ('<motor name="m1" joint="j1" gear="1" ctrlrange="-10 10" forcerange="-10 10"/>',
+         '<motor name="m1" joint="j1" gear="2" ctrlrange="-10 10" forcerange="-10 10"/>',
+         "actuator 'm1': must be a <motor> with gear 1 (torque equals control)"),
+        ('<joint type="hinge" damping="0" armature="0" frictionloss="0"/>',
+         '<joint type="hinge" damping="0" armature="0.01" frictionloss="0"/>',
+         "joint 'j1': armature must be 0 (the analytic model has none), got 0.01"),
+        ('<option timestep="0.001" integrator="RK4" gravity="0 0 -9.81"/>',
+         '<option timestep="0.001" integrator="RK4" gravity="0 1 -9.81"/>',
+         "option: gravity must point along -z, got (0, 1, -9.81) m/s²"),
+        ('<site name="ee" size="0.01" rgba="0.9 0.2 0.2 1"/>', "",
+         "site 'ee': missing from the model"),
+    ],
+)
+def test_bad_mjcf_is_rejected_with_an_exact_message(tmp_path, old, new, message):
+    path = _edited(tmp_path, old, new)
+    with pytest.raises(ValueError) as err:
+        params_from_mjcf(path)
+    assert str(err.value) == message
+
+
+def test_unreadable_mjcf_is_rejected_on_one_line(tmp_path):
+    with pytest.raises(ValueError, match=r"^no such file '.*nothere\.xml'$"):
+        params_from_mjcf(tmp_path / "nothere.xml")
+    p = tmp_path / "broken.xml"
+    p.write_text("<mujoco><worldbody><body></worldbody></mujoco>", encoding="utf-8")
+    with pytest.raises(ValueError) as err:
+        params_from_mjcf(p)
+    assert str(err.value).startswith("broken.xml: not a valid MuJoCo model: XML parse error")
+    assert "\n" not in str(err.value)
+
+
+def test_scenario_can_name_the_mjcf(tmp_path):
+    from sim.cli import load_scenario
+
+    heavy = _edited(tmp_path, '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
+                    '<inertial pos="0 0 0" mass="2.5" diaginertia="0 0 0"/>')
+    sc_file = tmp_path / "s.toml"
+    sc_file.write_text(f'[robot]\nmjcf = "{heavy.name}"\n', encoding="utf-8")
+    sc = load_scenario(str(sc_file))
+    assert sc.problem.arm == PAPER_ARM.replace(payload=2.5)
+    assert sc.mjcf == heavy.resolve()
