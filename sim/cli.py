@@ -129,6 +129,266 @@ def cmd_evaluate(args) -> int:
     return EXIT_OK
 
 
+# -- optimize ---------------------------------------------------------------------------------
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
+def _seed(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+class Progress:
+    """A one-line progress bar on stderr, drawn only on a terminal."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.last = max(total, 1), enabled, -1
+
+    def __call__(self, log) -> None:
+        if not self.enabled:
+            return
+        frac = min(log.evaluations / self.total, 1.0)
+        pct = int(frac * 100)
+        if pct == self.last:
+            return
+        self.last = pct
+        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+        state = "feasible" if log.best_feasible else "infeasible"
+        sys.stderr.write(f"\r[{bar}] {pct:3d}%  best f {log.best_f:10.2f} ({state})")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled and self.last >= 0:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iterations=None,
+               progress: bool = False):
+    """Run the scenario's search; returns (PSOResult, wall seconds)."""
+    import time
+
+    from optimizer.search import optimize
+
+    budget = sc.search.max_evaluations
+    if algorithm == "paper":
+        budget = min(budget, (particles or sc.search.particles) * (iterations or sc.search.iterations))
+    bar = Progress(budget, progress)
+    t0 = time.perf_counter()
+    try:
+        res = optimize(sc.problem, np.random.default_rng(seed), algorithm, particles=particles,
+                       iterations=iterations, search=sc.search, callback=bar)
+    finally:
+        bar.close()
+    return res, time.perf_counter() - t0
+
+
+def optimization_report(sc: Scenario, res, seed: int, elapsed: float) -> dict:
+    r = evaluation_report(sc, res.x)
+    return {
+        "x": res.x,
+        "f": r["f"],
+        "cycle_time": r["cycle_time"],
+        "peak_torque": r["peak_torque"],
+        "torque_limit": r["torque_limit"],
+        "feasible": r["feasible"],
+        "violations": r["violations"],
+        "evaluations": res.evaluations,
+        "iterations": res.iterations,
+        "status": res.status.name.lower(),
+        "stop_reason": res.status.message,
+        "seed": seed,
+        "algorithm": res.algorithm,
+        "scenario": sc.name,
+        "elapsed_s": elapsed,
+        "history": [h.as_dict() for h in res.history],
+    }
+
+
+def format_optimization(sc: Scenario, rep: dict) -> str:
+    x = rep["x"]
+    lines = [
+        f"scenario {sc.name}, algorithm {rep['algorithm']}, seed {rep['seed']}: "
+        f"{rep['evaluations']} evaluations in {rep['elapsed_s']:.2f} s ({rep['stop_reason']})",
+        "x = " + ",".join(f"{a:.6g}" for a in x) + "   (v1,v2,v3 [rad/s], t1,t2,t3 [s])",
+        f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
+        "peak |M| / limit [N·m]: " + "   ".join(
+            f"M{i + 1} {p:.4f} / {lim:g}" for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"]))),
+    ]
+    if rep["feasible"]:
+        lines.append("verdict: feasible")
+    else:
+        viol = ", ".join(f"{k} by {v:.4g}" for k, v in rep["violations"].items())
+        lines.append(f"verdict: infeasible ({viol})")
+    return "\n".join(lines)
+
+
+def cmd_optimize(args) -> int:
+    sc = load_scenario(args.scenario)
+    seed = sc.seed if args.seed is None else args.seed
+    algorithm = args.algorithm or sc.search.algorithm
+    res, elapsed = run_search(sc, seed, algorithm, args.particles, args.iterations,
+                              progress=not args.json and sys.stderr.isatty())
+    rep = optimization_report(sc, res, seed, elapsed)
+    print(dumps(rep) if args.json else format_optimization(sc, rep))
+    return EXIT_OK if rep["feasible"] else EXIT_FAIL
+
+
+# -- regress and validate (the MuJoCo harness) ------------------------------------------------
+def _count(option: str, lo: int = 0):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+
+    return parse
+
+
+def _amount(option: str, positive: bool = False, hi: float | None = None):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(v) or v < 0 or (positive and v == 0) or (hi is not None and v > hi):
+            need = "> 0" if positive else ">= 0"
+            need += f" and <= {hi:g}" if hi is not None else ""
+            raise argparse.ArgumentTypeError(f"must be a finite number {need}, got {text!r}")
+        return v
+
+    return parse
+
+
+def read_result_x(path: str) -> np.ndarray:
+    """x from a JSON file with a key "x" (``workcycle optimize --json``, a run's result.json)."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UsageError(f"--result: no such file {str(p)!r}") from None
+    except IsADirectoryError:
+        raise UsageError(f"--result: {str(p)!r} is a folder, not a file") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"--result: {str(p)!r} is not UTF-8 text") from None
+    except json.JSONDecodeError as e:
+        raise UsageError(f"--result: {str(p)!r} is not JSON: {e.msg} at line {e.lineno}") from None
+    except OSError as e:
+        raise UsageError(f"--result: cannot read {str(p)!r}: {e.strerror}") from None
+    if not isinstance(data, dict) or "x" not in data:
+        raise UsageError(f"--result: {str(p)!r} has no key \"x\"")
+    x = data["x"]
+    if (not isinstance(x, list) or len(x) != 6
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x)):
+        raise UsageError(f"--result: x in {str(p)!r} must be a list of 6 finite numbers, got {x!r}")
+    return np.array(x, dtype=float)
+
+
+def cmd_regress(args) -> int:
+    from sim.regress import PAPER_X, format_regression, regress
+
+    sc = load_scenario(args.scenario)
+    x = parse_x(args.x) if args.x is not None else PAPER_X
+    try:
+        r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
+                    mass_tolerance=args.mass_tolerance)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    print(dumps(r.to_dict()) if args.json else format_regression(r))
+    return EXIT_OK if r.passed else EXIT_FAIL
+
+
+def cmd_validate(args) -> int:
+    from sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
+                            validate)
+
+    sc = load_scenario(args.scenario)
+    x = parse_x(args.x) if args.x is not None else read_result_x(args.result)
+    ranges = PerturbationRanges(payload=args.perturb_payload, damping=args.perturb_damping,
+                                friction=args.perturb_friction, armature=args.perturb_armature)
+    try:
+        report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
+        rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
+                         open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb else None)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if args.json:
+        out = report.to_dict()
+        if rb is not None:
+            out["perturbed"] = rb.to_dict()
+        print(dumps(out))
+    else:
+        title = f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else "")
+        print(format_validation(report, title))
+        if rb is not None:
+            print(format_robustness(rb))
+    ok = report.passed and (rb is None or rb.passed == rb.plants)
+    return EXIT_OK if ok else EXIT_FAIL
+
+
+def add_harness_commands(sub) -> None:
+    """Register ``regress`` and ``validate``."""
+    from sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE
+
+    r = sub.add_parser("regress", help="compare the analytic model with MuJoCo's dynamics",
+                       description="Compare the analytic torque, bias, gravity and mass matrix with "
+                                   "MuJoCo's on x's planned trajectory and on random states. Exit 0 "
+                                   "within tolerance, 1 beyond it.")
+    r.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x*)")
+    r.add_argument("--samples", type=_count("--samples"), default=1000,
+                   help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
+    r.add_argument("--seed", type=_count("--seed"), default=0, help="seed of the random states (default 0)")
+    r.add_argument("--tolerance", type=_amount("--tolerance", positive=True), default=TORQUE_TOLERANCE,
+                   help=f"largest torque difference accepted [N·m] (default {TORQUE_TOLERANCE:g})")
+    r.add_argument("--mass-tolerance", type=_amount("--mass-tolerance", positive=True), default=MASS_TOLERANCE,
+                   help=f"largest mass-matrix difference accepted [kg·m²] (default {MASS_TOLERANCE:g})")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=cmd_regress)
+
+    v = sub.add_parser("validate", help="replay a cycle under torque control in MuJoCo and check it",
+                       description="Replay x in MuJoCo (feed-forward + PD, drives clamped at the torque "
+                                   "limits) and check it against the scenario's [validation] thresholds. "
+                                   "Exit 0 if it passes (and, with --perturb, every perturbed plant "
+                                   "passes), 1 if not, 2 on bad input.")
+    v.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    src = v.add_mutually_exclusive_group(required=True)
+    src.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s]")
+    src.add_argument("--result", metavar="FILE", help='JSON file with a key "x" (optimize --json, result.json)')
+    v.add_argument("--open-loop", action="store_true", help="feed-forward only, no PD (a diagnostic)")
+    v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
+                   help="evaluate the analytic torque of each step at its midpoint (default) or at its start")
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+    v.add_argument("--perturb", type=_count("--perturb"), default=0, metavar="N",
+                   help="also replay against N plants sampled around the model")
+    v.add_argument("--perturb-seed", type=_count("--perturb-seed"), default=0, metavar="S",
+                   help="seed of the sampled plants (default 0)")
+    v.add_argument("--perturb-payload", type=_amount("--perturb-payload", hi=1.0), default=0.1, metavar="F",
+                   help="payload mass within ±F of nominal (default 0.1, i.e. ±10%%)")
+    v.add_argument("--perturb-damping", type=_amount("--perturb-damping"), default=0.1, metavar="B",
+                   help="joint damping in [0, B] N·m·s/rad (default 0.1)")
+    v.add_argument("--perturb-friction", type=_amount("--perturb-friction"), default=0.1, metavar="F",
+                   help="joint dry friction in [0, F] N·m (default 0.1)")
+    v.add_argument("--perturb-armature", type=_amount("--perturb-armature"), default=0.01, metavar="A",
+                   help="rotor armature in [0, A] kg·m² (default 0.01)")
+    v.set_defaults(func=cmd_validate)
+
+
 # -- entry point ------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="workcycle", description="Optimise a 3R work cycle and prove it in MuJoCo.")
@@ -140,6 +400,17 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.set_defaults(func=cmd_evaluate)
 
+    o = sub.add_parser("optimize", help="search the best cycle on the analytic model")
+    o.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
+    o.add_argument("--particles", type=_positive_int,
+                   help="swarm size (the paper's search) or swarm size of each run (default search)")
+    o.add_argument("--iterations", type=_positive_int, help="iteration limit")
+    o.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
+    o.add_argument("--json", action="store_true", help="print one JSON object")
+    o.set_defaults(func=cmd_optimize)
+
+    add_harness_commands(sub)
     return p
 
 
@@ -154,6 +425,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("workcycle: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (e.g. `| head`)
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover
