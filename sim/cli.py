@@ -389,6 +389,28 @@ def add_harness_commands(sub) -> None:
     v.set_defaults(func=cmd_validate)
 
 
+# -- run --------------------------------------------------------------------------------------
+def cmd_run(args) -> int:
+    from sim import pipeline
+
+    sc = load_scenario(args.scenario)
+    seed = sc.seed if args.seed is None else args.seed
+    if args.plots:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise UsageError("--plots: needs matplotlib; install workcycle[plots]") from None
+    try:
+        r = pipeline.run(sc, seed, Path(args.out), algorithm=args.algorithm, plots=args.plots,
+                         progress=not args.json and sys.stderr.isatty())
+    except ValueError as e:
+        if str(e).startswith("--"):
+            raise UsageError(str(e)) from None
+        raise
+    print(dumps(r.document) if args.json else pipeline.format_summary(sc, r))
+    return EXIT_OK if r.chosen is not None else EXIT_FAIL
+
+
 # -- entry point ------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="workcycle", description="Optimise a 3R work cycle and prove it in MuJoCo.")
@@ -409,6 +431,16 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
     o.add_argument("--json", action="store_true", help="print one JSON object")
     o.set_defaults(func=cmd_optimize)
+
+    u = sub.add_parser("run", help="optimise, validate every candidate in MuJoCo, record, and "
+                       "write a run folder (the main job)")
+    u.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    u.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
+    u.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
+    u.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
+    u.add_argument("--plots", action="store_true", help="also write PNG figures (needs workcycle[plots])")
+    u.add_argument("--json", action="store_true", help="print result.json instead of the summary")
+    u.set_defaults(func=cmd_run)
 
     add_harness_commands(sub)
     return p

@@ -1,0 +1,91 @@
+"""The work-cycle search on the paper's scenario: quality target, paper reproduction, CLI."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from optimizer.scenario import load
+from optimizer.search import optimize, slack_map, synchronised_seeds
+
+_TARGET_F = 4515.0  # issue 3: feasible with f <= 4515 in at least 19 of 20 seeds
+_TARGET_TK = 6.1  # s, "t_k close to 6.1 s"
+_TK_CLOSE = 0.1  # s
+_PAPER_F = 4765.15  # eq. (18)
+_PAPER_TK = 7.98  # s
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load()
+
+
+def test_default_search_meets_the_quality_target(scenario):
+    pr = scenario.problem
+    good = 0
+    for seed in range(20):
+        r = optimize(pr, np.random.default_rng(seed), "default", search=scenario.search)
+        ev = pr.evaluate(r.x, refine="all")  # feasibility of the continuous motion
+        ok = bool(ev.feasible[0]) and ev.f[0] <= _TARGET_F and abs(ev.cycle_time[0] - _TARGET_TK) < _TK_CLOSE
+        assert r.evaluations <= 37_500
+        good += ok
+    assert good >= 19
+
+
+def test_paper_search_lands_in_the_papers_basin(scenario):
+    """Seed 0 of the paper's own search ends next to its published optimum (eq. 18)."""
+    r = optimize(scenario.problem, np.random.default_rng(0), "paper", search=scenario.search)
+    ev = scenario.problem.evaluate(r.x, refine="all")
+    assert r.evaluations == 500 * 75
+    assert ev.f[0] == pytest.approx(_PAPER_F, rel=0.005)
+    assert ev.cycle_time[0] == pytest.approx(_PAPER_TK, abs=0.05)
+    np.testing.assert_allclose(r.x[[1, 2, 5]], [0.596, 0.608, 1.849], atol=0.005)
+
+
+def test_slack_map_keeps_the_linear_constraints(scenario):
+    pr = scenario.problem
+    lo, hi = pr.bounds()
+    rng = np.random.default_rng(0)
+    z = np.column_stack([rng.uniform(lo[:3], hi[:3], (500, 3)), rng.uniform(0, 1, (500, 3))])
+    ev = pr.evaluate(slack_map(pr)(z))
+    cycle = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]  # v >= 0, v <= v_max, t >= 0, t <= t_max
+    assert np.all(ev.sigma[:, cycle] <= 1e-12)
+    assert np.all(ev.cycle_time <= pr.cycle_cap + 1e-12)
+
+
+def test_synchronised_seeds_start_together_and_end_together(scenario):
+    pr = scenario.problem
+    x = slack_map(pr)(synchronised_seeds(pr, 5))
+    ev = pr.evaluate(x)
+    np.testing.assert_array_equal(x[:, 3:], 0.0)
+    ends = np.abs(pr.path) / x[:, :3] + 2 * pr.t_accel + pr.t_const
+    np.testing.assert_allclose(ends, ev.cycle_time[:, None] * np.ones(3), rtol=1e-12)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True)
+
+
+def test_optimize_cli_json_is_reproducible():
+    a = _cli("optimize", "--json", "--seed", "3")
+    b = _cli("optimize", "--json", "--seed", "3")
+    assert a.returncode == 0 and a.stderr == ""  # no progress bar when not on a terminal
+    da, db = json.loads(a.stdout), json.loads(b.stdout)
+    for key in ("x", "f", "cycle_time", "peak_torque", "feasible", "evaluations", "seed", "algorithm", "history"):
+        assert key in da
+    assert da["x"] == db["x"] and da["f"] == db["f"] and da["history"] == db["history"]
+    assert da["seed"] == 3 and da["algorithm"] == "default" and da["feasible"]
+    assert da["history"][-1]["evaluations"] == da["evaluations"]
+
+
+def test_optimize_cli_text_and_bad_options():
+    r = _cli("optimize", "--algorithm", "paper", "--particles", "20", "--iterations", "5", "--seed", "0")
+    assert r.returncode in (0, 1)
+    assert "algorithm paper, seed 0: 100 evaluations" in r.stdout
+    assert "verdict:" in r.stdout
+    r = _cli("optimize", "--algorithm", "cma")
+    assert r.returncode == 2
+    assert r.stderr.startswith("workcycle: error: argument --algorithm: invalid choice: 'cma'")
+    assert r.stderr.count("\n") == 1
