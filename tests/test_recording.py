@@ -1,0 +1,238 @@
+"""The Rerun recording, read back from the .rrd file with rerun.chunk.RrdReader."""
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pytest
+from rerun.chunk import RrdReader
+
+from optimizer.kinematics import end_effector, joint_positions
+from optimizer.scenario import load
+from optimizer.search import optimize
+from sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, time_nanos, write_recording
+from sim.replay import validate
+
+# A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
+# v3 = 0.60907 would exceed joint 3's limit by 0.4 mN·m), and one that overloads joint 3.
+X_FEASIBLE = np.array([0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])
+X_OVERLOADED = np.array([0.2146, 0.19316, 0.66, 0.0, 0.0, 0.0])
+RECORDING_ID = "test-recording"
+
+# Rerun stores a duration timeline in integer nanoseconds: a time read back differs from the
+# replay's float seconds by at most half a nanosecond of rounding (plus float round-off).
+TIME_RESOLUTION = 0.5e-9 + 1e-15
+# 3D positions are stored as float32: relative round-off 2^-24 of coordinates up to ~2.4 m.
+POSITION_TOLERANCE = 2.4 * 2.0 ** -24 * 2
+# The 3D frames are the first samples at or after each multiple of the period; a gap between
+# frames can exceed the period by at most one step.
+STEP_SLACK = 1
+
+EXPECTED_ENTITIES = (
+    [f"/joints/{k}/{w}/j{i}" for k in ("q", "qd") for w in ("planned", "simulated") for i in (1, 2, 3)]
+    + [f"/torque/j{i}/{k}" for i in (1, 2, 3)
+       for k in ("analytic", "commanded", "applied", "required", "limit/upper", "limit/lower")]
+    + [f"/tracking/q_error/j{i}" for i in (1, 2, 3)] + ["/tracking/ee_error"]
+    + ["/world/arm/links", "/world/arm/joints", "/world/path/planned", "/world/path/simulated",
+       "/world/path/joint3", "/world/points/A", "/world/points/B"]
+    + [f"/search/{k}" for k in ("best_f", "best_penalty", "best_violation", "spread", "best_feasible",
+                                "evaluations", "phase")]
+    + [f"/search/best_x/{k}" for k in ("v1", "v2", "v3", "t1", "t2", "t3")]
+    + ["/candidates/table", "/candidates/f_bars", "/candidates/f", "/candidates/cycle_time",
+       "/candidates/feasible", "/candidates/passed", "/summary"]
+)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    sc = load()
+    history = optimize(sc.problem, np.random.default_rng(3), "paper", particles=30, iterations=6,
+                       search=sc.search).history
+    candidates, replay = [], None
+    for k, x in enumerate((X_FEASIBLE, X_OVERLOADED)):
+        report = validate(sc, x)
+        ev = sc.problem.evaluate(x)
+        candidates.append(dict(index=k + 1, x=x, f=float(ev.f[0]), cycle_time=float(ev.cycle_time[0]),
+                               feasible=bool(ev.feasible[0]), passed=report.passed, reasons=list(report.reasons)))
+        replay = report.replay if replay is None else replay
+    path = write_recording(tmp_path_factory.mktemp("rec") / "recording.rrd", sc, replay, history, candidates,
+                           recording_id=RECORDING_ID)
+    return sc, replay, history, candidates, path, _read(path)
+
+
+def _read(path):
+    """entity path -> {"static": [record batches], timeline name -> [record batches]}."""
+    out = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        entry = out.setdefault(chunk.entity_path, {})
+        names = chunk.timeline_names
+        assert len(names) <= 1, f"{chunk.entity_path}: one timeline per chunk expected, got {names}"
+        entry.setdefault(names[0] if names else "static", []).append(chunk.to_record_batch())
+    return out
+
+
+def _temporal(rec, entity, timeline, component):
+    """(index values, list of per-row values) of a component on a timeline, sorted by index."""
+    batches = rec[entity][timeline]
+    idx = pa.concat_arrays([b.column(timeline) for b in batches])
+    if pa.types.is_duration(idx.type):
+        idx = idx.cast(pa.int64())
+    vals = pa.concat_arrays([b.column(component) for b in batches])
+    order = np.argsort(idx.to_numpy(), kind="stable")
+    return idx.to_numpy()[order], [vals[int(k)] for k in order]
+
+
+def _scalars(rec, entity, timeline="time"):
+    batches = rec[entity][timeline]
+    idx = pa.concat_arrays([b.column(timeline) for b in batches])
+    if pa.types.is_duration(idx.type):
+        idx = idx.cast(pa.int64())
+    col = pa.concat_arrays([b.column("Scalars:scalars") for b in batches])
+    assert np.all(pc.list_value_length(col).to_numpy() == 1), f"{entity}: one scalar per row expected"
+    order = np.argsort(idx.to_numpy(), kind="stable")
+    return idx.to_numpy()[order], pc.list_flatten(col).to_numpy()[order]
+
+
+def _static(rec, entity, component):
+    (batch,) = rec[entity]["static"][-1:]
+    return batch.column(component)[0].as_py()
+
+
+def test_stores(run):
+    *_, path, _ = run
+    reader = RrdReader(path)
+    (recording,) = reader.recordings()
+    assert recording.application_id == "workcycle"
+    assert recording.recording_id == RECORDING_ID
+    assert len(reader.blueprints()) == 1, "the default blueprint must ship in the file"
+
+
+def test_expected_entities_exist(run):
+    rec = run[-1]
+    missing = [e for e in EXPECTED_ENTITIES if e not in rec]
+    assert not missing, f"missing entities: {missing}"
+
+
+def test_series_equal_the_replay(run):
+    _, replay, *_, rec = run
+    expected_ns = time_nanos(replay.time)
+    for entity, array, col in (("/joints/q/simulated/j2", replay.q_sim, 1), ("/torque/j3/applied", replay.tau_applied, 2),
+                               ("/joints/qd/planned/j1", replay.qd_plan, 0), ("/torque/j2/analytic", replay.tau_ff, 1),
+                               ("/torque/j1/commanded", replay.tau_cmd, 0), ("/torque/j3/required", replay.tau_required, 2)):
+        t, v = _scalars(rec, entity)
+        np.testing.assert_array_equal(t, expected_ns, err_msg=entity)
+        assert np.max(np.abs(t * 1e-9 - replay.time)) <= TIME_RESOLUTION, entity
+        np.testing.assert_array_equal(v, array[:, col], err_msg=entity)
+    _, err = _scalars(rec, "/tracking/q_error/j3")
+    np.testing.assert_array_equal(err, replay.q_sim[:, 2] - replay.q_plan[:, 2])
+    _, ee = _scalars(rec, "/tracking/ee_error")
+    np.testing.assert_array_equal(ee, np.linalg.norm(replay.ee_sim - replay.ee_plan, axis=1))
+
+
+def test_limits_are_lines_over_the_replay(run):
+    _, replay, *_, rec = run
+    ends = time_nanos([replay.time[0], replay.time[-1]])
+    for i in range(3):
+        for side, sign in (("upper", 1.0), ("lower", -1.0)):
+            t, v = _scalars(rec, f"/torque/j{i + 1}/limit/{side}")
+            np.testing.assert_array_equal(t, ends)
+            np.testing.assert_array_equal(v, [sign * replay.torque_limit[i]] * 2)
+
+
+def test_arm_frames_follow_the_simulated_joints(run):
+    sc, replay, *_, rec = run
+    t, strips = _temporal(rec, "/world/arm/links", "time", "LineStrips3D:strips")
+    idx = arm_frame_indices(replay.time)
+    np.testing.assert_array_equal(t, time_nanos(replay.time[idx]))
+    assert t[-1] == time_nanos(replay.time[-1:])[0], "the last step must be a frame"
+    gaps = np.diff(t) * 1e-9
+    assert gaps.max() <= ARM_FRAME_PERIOD + STEP_SLACK * replay.timestep + TIME_RESOLUTION
+    expected = joint_positions(replay.q_sim[idx], sc.problem.arm)
+    got = np.array([row.as_py() for row in strips])  # (frames, 1 strip, 4 points, 3)
+    assert got.shape == (len(idx), 1, 4, 3)
+    np.testing.assert_allclose(got[:, 0], expected, rtol=0, atol=POSITION_TOLERANCE)
+    t, joints = _temporal(rec, "/world/arm/joints", "time", "Points3D:positions")
+    np.testing.assert_allclose(np.array([row.as_py() for row in joints]), expected, rtol=0, atol=POSITION_TOLERANCE)
+
+
+def test_paths_and_task_points(run):
+    sc, replay, *_, rec = run
+    for entity, path in (("/world/path/planned", replay.ee_plan), ("/world/path/simulated", replay.ee_sim),
+                         ("/world/path/joint3", joint_positions(replay.q_sim, sc.problem.arm)[:, 2])):
+        (strip,) = _static(rec, entity, "LineStrips3D:strips")
+        np.testing.assert_allclose(np.array(strip), path, rtol=0, atol=POSITION_TOLERANCE, err_msg=entity)
+    for name, q in (("A", sc.problem.q_start), ("B", sc.problem.q_end)):
+        (p,) = _static(rec, f"/world/points/{name}", "Points3D:positions")
+        np.testing.assert_allclose(p, end_effector(q, sc.problem.arm), rtol=0, atol=POSITION_TOLERANCE)
+        assert _static(rec, f"/world/points/{name}", "Points3D:labels") == [name]
+
+
+def test_convergence_on_the_iteration_timeline(run):
+    _, _, history, *_, rec = run
+    iterations = [h.iteration for h in history]
+    for entity, values in (("best_f", [h.best_f for h in history]), ("best_penalty", [h.best_penalty for h in history]),
+                           ("spread", [h.spread for h in history]),
+                           ("best_violation", [h.best_violation for h in history]),
+                           ("best_x/t3", [h.best_x[5] for h in history])):
+        it, v = _scalars(rec, f"/search/{entity}", "iteration")
+        np.testing.assert_array_equal(it, iterations)
+        np.testing.assert_array_equal(v, values, err_msg=entity)
+    assert "time" not in rec["/search/best_f"], "convergence must not be on the time timeline"
+    assert any(h.best_penalty > 0 for h in history), "the paper's search should report a penalty here"
+
+
+def test_candidates_verdicts(run):
+    *_, candidates, _, rec = run
+    assert [c["passed"] for c in candidates] == [True, False], "the fixture needs one pass and one failure"
+    idx, passed = _scalars(rec, "/candidates/passed", "candidate")
+    np.testing.assert_array_equal(idx, [c["index"] for c in candidates])
+    np.testing.assert_array_equal(passed, [float(c["passed"]) for c in candidates])
+    _, f = _scalars(rec, "/candidates/f", "candidate")
+    np.testing.assert_array_equal(f, [c["f"] for c in candidates])
+    (table,) = _static(rec, "/candidates/table", "TextDocument:text")
+    rows = [line for line in table.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    assert len(rows) == len(candidates)
+    assert "★" in rows[0] and "passed" in rows[0]
+    assert "FAILED" in rows[1] and "required torque" in rows[1]
+
+
+def test_bad_input_leaves_no_file(run, tmp_path):
+    sc, replay, history, candidates, *_ = run
+    with pytest.raises(FileNotFoundError):
+        write_recording(tmp_path / "missing" / "r.rrd", sc, replay, history, candidates)
+    bad = [dict(candidates[0], x=[1.0, 2.0])]
+    with pytest.raises(ValueError, match=r"candidates\[0\]\.x"):
+        write_recording(tmp_path / "r.rrd", sc, replay, history, bad)
+    assert not (tmp_path / "r.rrd").exists()
+
+
+def test_failure_while_logging_removes_the_file(run, tmp_path, monkeypatch):
+    import sim.recording
+
+    sc, replay, history, candidates, *_ = run
+    seen = []
+
+    def boom(rec, history):
+        seen.append((tmp_path / "r.rrd").exists())  # the file is open by now
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(sim.recording, "_log_search", boom)
+    with pytest.raises(RuntimeError, match="boom"):
+        write_recording(tmp_path / "r.rrd", sc, replay, history, candidates)
+    assert seen == [True]
+    assert not (tmp_path / "r.rrd").exists()
+
+
+def test_empty_history_and_candidates(run, tmp_path):
+    sc, replay, *_ = run
+    rec = _read(write_recording(tmp_path / "r.rrd", sc, replay, [], []))
+    assert "/joints/q/simulated/j2" in rec and "/search/best_f" not in rec
+    (table,) = _static(rec, "/candidates/table", "TextDocument:text")
+    assert "No candidates" in table
+
+
+def test_frame_indices():
+    dt = 0.001
+    t = np.arange(26) * dt  # 0 .. 25 ms
+    idx = arm_frame_indices(t, period=0.010)
+    np.testing.assert_array_equal(idx, [0, 10, 20, 25])
+    np.testing.assert_array_equal(arm_frame_indices(t[:21], period=0.010), [0, 10, 20])
