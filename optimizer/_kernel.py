@@ -124,9 +124,8 @@ def cycle_end(xp, s, ta, tz):
     return t_end
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
-def evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
-                   out_p, out_peak, out_tpeak, out_speak):
+def _evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
+                    out_p, out_peak, out_tpeak, out_speak):
     """Fill the cost integrals and the peak torques of a swarm.
 
     Args:
@@ -207,3 +206,16 @@ def evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
                         tpk = tv
             out_peak[ip, j] = pk
             out_tpeak[ip, j] = tpk
+
+
+#: Swarms smaller than this are evaluated on one thread: for a handful of particles the cost of
+#: waking the thread pool exceeds the work, and a busy machine makes the wait much longer.
+PARALLEL_FROM = 32
+
+_parallel = numba.njit(parallel=True, cache=True, fastmath=True)(_evaluate_swarm)
+_serial = numba.njit(parallel=False, cache=True, fastmath=True)(_evaluate_swarm)
+
+
+def evaluate_swarm(x, *args):
+    """Dispatch to the threaded or the single-threaded kernel by swarm size (same results)."""
+    (_parallel if x.shape[0] >= PARALLEL_FROM else _serial)(x, *args)

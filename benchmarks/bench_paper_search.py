@@ -1,0 +1,34 @@
+"""A full paper-scale search, 500 particles x 75 iterations (issue 3: at most 1.5 s of wall
+time, not counting a one-time compile). Run: python benchmarks/bench_paper_search.py
+
+It reports the first evaluation of this process separately (the compile, or the load of the
+compile cache that an earlier process left), then the wall time of the search for a few seeds,
+for the paper's algorithm and for the default one.
+"""
+
+import time
+
+import numpy as np
+
+from optimizer.scenario import load
+from optimizer.search import optimize
+
+
+def main(seeds: int = 5) -> None:
+    sc = load()
+    t0 = time.perf_counter()
+    sc.problem.evaluate(np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849]))
+    print(f"first evaluation in this process (compile or cache load): {time.perf_counter() - t0:.2f} s")
+    for algorithm in ("paper", "default"):
+        walls, evals = [], []
+        for seed in range(seeds):
+            t0 = time.perf_counter()
+            r = optimize(sc.problem, np.random.default_rng(seed), algorithm, search=sc.search)
+            walls.append(time.perf_counter() - t0)
+            evals.append(r.evaluations)
+        print(f"{algorithm}: wall time median {np.median(walls):.2f} s, max {np.max(walls):.2f} s "
+              f"over {seeds} seeds; evaluations median {int(np.median(evals))}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""Fuzz the scenario loader: any document either loads or fails with one ScenarioError line."""
+
+import math
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from optimizer.scenario import FIELDS, Scenario, ScenarioError, loads, to_toml
+
+scalars = st.one_of(
+    st.integers(-10**6, 10**6),
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.booleans(),
+    st.text(max_size=8),
+)
+values = st.one_of(
+    scalars,
+    st.lists(scalars, max_size=4),
+    st.lists(st.lists(st.floats(-2, 2), min_size=3, max_size=3), min_size=3, max_size=3),
+    st.fixed_dictionaries({"joints": st.lists(st.floats(-4, 4), min_size=3, max_size=3)}),
+    st.fixed_dictionaries({"point": st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+                           "reach": st.sampled_from([1, -1, 0]), "elbow": st.sampled_from([1, -1, 2])}),
+)
+known = [(s, k) for s, fields in FIELDS.items() for k in fields if k != "mjcf"]
+entries = st.lists(st.one_of(st.sampled_from(known), st.tuples(st.sampled_from(list(FIELDS)), st.text(min_size=1, max_size=6))),
+                   max_size=6)
+
+
+def _toml_value(v):
+    if isinstance(v, float) and math.isnan(v):
+        return "nan"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(a)}" for k, a in v.items()) + " }"
+    return to_toml({"v": v}).split(" = ", 1)[1].strip()
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(entries, st.data())
+def test_loader_never_raises_anything_else(keys, data):
+    tables: dict[str, dict] = {}
+    for section, key in keys:
+        tables.setdefault(section, {})['"' + key.replace('"', "") + '"' if not key.isidentifier() else key] = data.draw(values)
+    lines = [f"{k} = {_toml_value(v)}" for k, v in tables.get("", {}).items()]
+    for section, kv in tables.items():
+        if section:
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in kv.items()]
+    text = "\n".join(lines)
+    try:
+        sc = loads(text)
+    except ScenarioError as e:
+        msg = str(e)
+        assert msg and "\n" not in msg
+        assert ":" in msg  # names a field (or the file) before the reason
+    else:
+        assert isinstance(sc, Scenario)
+        assert loads(to_toml(sc.resolved)).resolved == sc.resolved
