@@ -37,6 +37,7 @@ __all__ = [
     "params_from_mjcf",
     "torque_limits_from_model",
     "build_model",
+    "mujoco_inverse",
 ]
 
 #: The MJCF of the paper's arm.
@@ -391,3 +392,40 @@ def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float
         return spec.compile()
     except ValueError as e:
         raise ValueError(f"build_model: MuJoCo refuses the arm: {_one_line(e)}") from None
+
+
+def _without_contacts(model: mujoco.MjModel) -> mujoco.MjModel:
+    import copy
+
+    m = copy.copy(model)
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    return m
+
+
+def mujoco_inverse(model: mujoco.MjModel, q, qd, qdd, *, contacts: bool = False) -> np.ndarray:
+    """MuJoCo's inverse dynamics, ``mj_inverse``'s ``qfrc_inverse``, along a batch of states.
+
+    It includes whatever the model holds: armature, damping and (through MuJoCo's soft inverse
+    constraint model) dry friction.
+
+    Args:
+      model: a model of the arm (from :func:`build_model`).
+      q: (n, 3) joint angles [rad].
+      qd: (n, 3) joint velocities [rad/s].
+      qdd: (n, 3) joint accelerations [rad/s²].
+      contacts: keep contacts; off by default, giving the torque for free motion.
+    Returns:
+      (n, 3) joint torques [N·m].
+    """
+    q, qd, qdd = (np.asarray(a, dtype=float).reshape(-1, 3) for a in (q, qd, qdd))
+    m = model if contacts else _without_contacts(model)
+    d = mujoco.MjData(m)
+    out = np.empty_like(q)
+    qpos, qvel, qacc, tau = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
+    for i in range(q.shape[0]):
+        qpos[:] = q[i]
+        qvel[:] = qd[i]
+        qacc[:] = qdd[i]
+        mujoco.mj_inverse(m, d)
+        out[i] = tau
+    return out

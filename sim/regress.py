@@ -1,0 +1,244 @@
+"""Regression of the analytic model against MuJoCo: ``workcycle regress``.
+
+On the planned trajectory of a decision vector x, sampled at the validation time step, and on N
+random states (q, q̇, q̈) drawn with ``numpy.random.default_rng(seed)``, half on each elbow
+branch, it compares:
+
+* the analytic torque (:func:`optimizer.dynamics.inverse_dynamics`) with ``mj_inverse``'s
+  ``qfrc_inverse``;
+* the analytic bias c(q, q̇) + g(q) with ``qfrc_bias``;
+* the analytic gravity g(q) with ``qfrc_bias`` at zero velocity;
+* the analytic mass matrix with ``mj_fullM``.
+
+Both sides use the same :class:`~optimizer.params.ArmParams`; the MuJoCo side is the model
+:func:`sim.model.build_model` compiles from ``assets/arm.xml`` (contacts off: random states may
+go through the floor). Per joint it reports the largest absolute difference and the relative
+difference, the largest absolute difference divided by the largest magnitude of the MuJoCo
+value over the same samples (a normwise relative error, which stays meaningful where a torque
+crosses zero). For the mass matrix, "joint i" is row i.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from optimizer.dynamics import bias_forces, gravity_torque, inverse_dynamics, mass_matrix
+from optimizer.scenario import Scenario
+
+from .model import _without_contacts, build_model
+
+__all__ = ["PAPER_X", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
+           "random_states", "mujoco_terms", "regress"]
+
+#: The paper's published optimum x* (eq. 18, spec §7): v [rad/s], t [s].
+PAPER_X = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+
+#: Default tolerance on torques [N·m]: both sides are exact, so only round-off separates them.
+TORQUE_TOLERANCE = 1e-9
+#: Default tolerance on mass-matrix entries [kg·m²], round-off as well.
+MASS_TOLERANCE = 1e-12
+
+#: Ranges of the random states: |q̇| <= this [rad/s] (beyond the 1.15 rad/s limit)...
+_QD_RANGE = 3.0
+#: ... and |q̈| <= this [rad/s²] (the paper's cycle peaks near 11 rad/s²).
+_QDD_RANGE = 30.0
+#: Elbow angles closer than this to 0 or ±π are not drawn, so each branch is unambiguous [rad].
+_ELBOW_MARGIN = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class Comparison:
+    """One analytic quantity against MuJoCo's.
+
+    Attributes:
+      name: what was compared.  unit: its unit.
+      max_abs: (3,) largest |analytic − MuJoCo| per joint (mass matrix: per row).
+      max_rel: (3,) max_abs divided by the largest |MuJoCo| per joint (0 where that is 0).
+      tolerance: the largest max_abs accepted.
+      samples: how many states were compared.
+    """
+
+    name: str
+    unit: str
+    max_abs: np.ndarray
+    max_rel: np.ndarray
+    tolerance: float
+    samples: int
+
+    @property
+    def passed(self) -> bool:
+        return bool(np.all(self.max_abs <= self.tolerance))
+
+    def to_dict(self) -> dict:
+        return {"unit": self.unit, "max_abs": self.max_abs, "max_rel": self.max_rel,
+                "tolerance": self.tolerance, "samples": self.samples, "passed": self.passed}
+
+
+def _compare(name: str, unit: str, analytic: np.ndarray, reference: np.ndarray, tol: float) -> Comparison:
+    diff = np.abs(analytic - reference)
+    if analytic.ndim == 3:  # (n, 3, 3) -> per row
+        diff = diff.max(axis=2)
+        reference = np.abs(reference).max(axis=2)
+    n = analytic.shape[0]
+    if n == 0:
+        z = np.zeros(3)
+        return Comparison(name, unit, z, z.copy(), tol, 0)
+    max_abs = diff.max(axis=0)
+    scale = np.abs(reference).max(axis=0)
+    max_rel = np.divide(max_abs, scale, out=np.zeros(3), where=scale > 0)
+    return Comparison(name, unit, max_abs, max_rel, tol, n)
+
+
+@dataclasses.dataclass(frozen=True)
+class RegressionReport:
+    """Analytic model against MuJoCo.
+
+    Attributes:
+      x: (6,) the decision vector whose trajectory was compared.
+      seed, samples: the random states' seed and count.
+      trajectory, random: name -> Comparison ("torque", "bias", "gravity", "mass_matrix").
+      tolerance: torque tolerance [N·m].  mass_tolerance: mass-matrix tolerance [kg·m²].
+    """
+
+    x: np.ndarray
+    seed: int
+    samples: int
+    tolerance: float
+    mass_tolerance: float
+    trajectory: dict[str, Comparison]
+    random: dict[str, Comparison]
+
+    def _all(self):
+        return list(self.trajectory.values()) + list(self.random.values())
+
+    @property
+    def max_abs_error(self) -> float:
+        """Largest torque difference of any comparison in N·m (torque, bias, gravity)."""
+        return float(max(c.max_abs.max() for c in self._all() if c.unit == "N·m"))
+
+    @property
+    def max_mass_matrix_error(self) -> float:
+        """Largest mass-matrix difference [kg·m²]."""
+        return float(max(c.max_abs.max() for c in self._all() if c.unit == "kg·m²"))
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self._all())
+
+    def to_dict(self) -> dict:
+        return {
+            "passed": self.passed,
+            "max_abs_error": self.max_abs_error,
+            "max_mass_matrix_error": self.max_mass_matrix_error,
+            "tolerance": self.tolerance,
+            "mass_tolerance": self.mass_tolerance,
+            "x": self.x,
+            "seed": self.seed,
+            "samples": self.samples,
+            "trajectory": {k: c.to_dict() for k, c in self.trajectory.items()},
+            "random": {k: c.to_dict() for k, c in self.random.items()},
+        }
+
+
+def random_states(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random joint states, the first half with φ3 > 0 and the rest with φ3 < 0.
+
+    Returns:
+      q (n, 3) [rad] uniform in [−π, π) (φ3 of either sign, away from 0 and ±π),
+      qd (n, 3) [rad/s] uniform in ±_QD_RANGE, qdd (n, 3) [rad/s²] uniform in ±_QDD_RANGE.
+    """
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, size=(n, 3))
+    elbow = np.where(np.arange(n) < (n + 1) // 2, 1.0, -1.0)
+    q[:, 2] = elbow * rng.uniform(_ELBOW_MARGIN, np.pi - _ELBOW_MARGIN, size=n)
+    qd = rng.uniform(-_QD_RANGE, _QD_RANGE, size=(n, 3))
+    qdd = rng.uniform(-_QDD_RANGE, _QDD_RANGE, size=(n, 3))
+    return q, qd, qdd
+
+
+def mujoco_terms(model: mujoco.MjModel, q, qd, qdd) -> dict[str, np.ndarray]:
+    """MuJoCo's dynamics at a batch of states (contacts off).
+
+    Args:
+      q, qd, qdd: (n, 3) joint angles [rad], velocities [rad/s], accelerations [rad/s²].
+    Returns:
+      "torque" (n, 3) qfrc_inverse [N·m], "bias" (n, 3) qfrc_bias [N·m], "gravity" (n, 3)
+      qfrc_bias at zero velocity [N·m], "mass_matrix" (n, 3, 3) from mj_fullM [kg·m²].
+    """
+    m = _without_contacts(model)
+    d = mujoco.MjData(m)
+    n = len(q)
+    out = {"torque": np.empty((n, 3)), "bias": np.empty((n, 3)), "gravity": np.empty((n, 3)),
+           "mass_matrix": np.empty((n, 3, 3))}
+    dense = np.empty((m.nv, m.nv))
+    for i in range(n):
+        d.qpos[:] = q[i]
+        d.qvel[:] = qd[i]
+        d.qacc[:] = qdd[i]
+        mujoco.mj_inverse(m, d)
+        out["torque"][i] = d.qfrc_inverse
+        out["bias"][i] = d.qfrc_bias
+        mujoco.mj_fullM(m, d, dense)
+        out["mass_matrix"][i] = dense
+        d.qvel[:] = 0.0
+        d.qacc[:] = 0.0
+        mujoco.mj_inverse(m, d)
+        out["gravity"][i] = d.qfrc_bias
+    return out
+
+
+def _compare_all(arm, model, q, qd, qdd, tol, mass_tol) -> dict[str, Comparison]:
+    mj = mujoco_terms(model, q, qd, qdd)
+    return {
+        "torque": _compare("torque", "N·m", inverse_dynamics(q, qd, qdd, arm), mj["torque"], tol),
+        "bias": _compare("bias", "N·m", bias_forces(q, qd, arm), mj["bias"], tol),
+        "gravity": _compare("gravity", "N·m", gravity_torque(q, arm), mj["gravity"], tol),
+        "mass_matrix": _compare("mass_matrix", "kg·m²", mass_matrix(q, arm), mj["mass_matrix"], mass_tol),
+    }
+
+
+def regress(scenario: Scenario, x=PAPER_X, samples: int = 1000, seed: int = 0,
+            tolerance: float = TORQUE_TOLERANCE, mass_tolerance: float = MASS_TOLERANCE) -> RegressionReport:
+    """Compare the analytic model with MuJoCo on x's planned trajectory and on random states.
+
+    Args:
+      scenario: gives the arm, the task and the validation time step.
+      x: (6,) decision vector (v [rad/s], t [s]) whose trajectory is sampled every
+        ``scenario.validation.timestep`` from 0 to t_k.
+      samples: number of random states (>= 0).  seed: their seed.
+      tolerance: largest torque difference accepted [N·m].
+      mass_tolerance: largest mass-matrix difference accepted [kg·m²].
+    """
+    from .replay import plan_times
+
+    pr = scenario.problem
+    x = np.asarray(x, dtype=float)
+    model = build_model(pr.arm, pr.torque_limit, scenario.validation.timestep)
+    t, _ = plan_times(scenario, x)
+    q, qd, qdd = pr.trajectory(x, t)
+    trajectory = _compare_all(pr.arm, model, q, qd, qdd, tolerance, mass_tolerance)
+    rq, rqd, rqdd = random_states(samples, seed)
+    random = _compare_all(pr.arm, model, rq, rqd, rqdd, tolerance, mass_tolerance)
+    return RegressionReport(x=x, seed=seed, samples=samples, tolerance=tolerance,
+                            mass_tolerance=mass_tolerance, trajectory=trajectory, random=random)
+
+
+def format_regression(r: RegressionReport) -> str:
+    """The human-readable report of ``workcycle regress``."""
+    lines = [f"analytic model against MuJoCo: x = {', '.join(f'{v:g}' for v in r.x)}; "
+             f"{r.samples} random states, seed {r.seed}"]
+    for label, group in (("trajectory", r.trajectory), ("random states", r.random)):
+        n = next(iter(group.values())).samples
+        lines.append(f"{label} ({n} samples)      max |diff| per joint            max rel. diff per joint")
+        for c in group.values():
+            abs_ = "  ".join(f"{v:9.2e}" for v in c.max_abs)
+            rel = "  ".join(f"{v:9.2e}" for v in c.max_rel)
+            flag = "ok" if c.passed else f"BEYOND {c.tolerance:g}"
+            lines.append(f"  {c.name:<12} [{c.unit:>5}]  {abs_}   {rel}   {flag}")
+    lines.append(f"max_abs_error = {r.max_abs_error:.3e} N·m (tolerance {r.tolerance:g}), "
+                 f"mass matrix {r.max_mass_matrix_error:.3e} kg·m² (tolerance {r.mass_tolerance:g})")
+    lines.append("verdict: " + ("passed" if r.passed else "FAILED"))
+    return "\n".join(lines)
