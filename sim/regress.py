@@ -11,8 +11,8 @@ branch, it compares:
 * the analytic mass matrix with ``mj_fullM``.
 
 Both sides use the same :class:`~optimizer.params.ArmParams`; the MuJoCo side is the model
-:func:`sim.model.build_model` compiles from ``assets/arm.xml`` (contacts off: random states may
-go through the floor). Per joint it reports the largest absolute difference and the relative
+:func:`sim.model.build_model` compiles from ``assets/arm.xml``, or from the scenario's MJCF when
+it names one (contacts off: random states may go through the floor). Per joint it reports the largest absolute difference and the relative
 difference, the largest absolute difference divided by the largest magnitude of the MuJoCo
 value over the same samples (a normwise relative error, which stays meaningful where a torque
 crosses zero). For the mass matrix, "joint i" is row i.
@@ -216,7 +216,7 @@ def regress(scenario: Scenario, x=PAPER_X, samples: int = 1000, seed: int = 0,
 
     pr = scenario.problem
     x = np.asarray(x, dtype=float)
-    model = build_model(pr.arm, pr.torque_limit, scenario.validation.timestep)
+    model = build_model(pr.arm, pr.torque_limit, scenario.validation.timestep, mjcf=scenario.mjcf)
     t, _ = plan_times(scenario, x)
     q, qd, qdd = pr.trajectory(x, t)
     trajectory = _compare_all(pr.arm, model, q, qd, qdd, tolerance, mass_tolerance)

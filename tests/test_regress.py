@@ -18,6 +18,9 @@ from sim.regress import PAPER_X, _compare_all, random_states, regress
 _TORQUE_TOLERANCE = 1e-9  # N·m, round-off
 _MASS_TOLERANCE = 1e-12  # kg·m², round-off
 _SAMPLES = 400
+#: The feasible cycle of tests/test_replay.py (f = 4784.2, joints 2 and 3 within 0.02 N·m of
+#: their limits).
+_X_FEASIBLE = np.array([0.467, 0.595, 0.605, 0.85, 0.0, 0.652])
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +64,13 @@ def test_report_summary(report):
     # The trajectory is sampled every millisecond up to t_k = 7.977 s.
     assert report.trajectory["torque"].samples == 7978
     assert report.random["torque"].samples == _SAMPLES
+
+
+def test_regression_holds_on_a_feasible_optimums_trajectory(scenario):
+    r = regress(scenario, _X_FEASIBLE, samples=0, tolerance=_TORQUE_TOLERANCE, mass_tolerance=_MASS_TOLERANCE)
+    assert r.trajectory["torque"].samples == 6811  # t = 0, 1, ..., 6810 ms, the first step after t_k = 6.809 s
+    assert r.random["torque"].samples == 0
+    assert r.passed and r.max_abs_error <= _TORQUE_TOLERANCE
 
 
 def test_regression_detects_a_model_that_drifted(scenario):
