@@ -81,7 +81,9 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
     cb = None if callback is None else (lambda h: callback(in_x(h)))
     r = default_pso(evaluate, lo, hi, rng, dataclasses.replace(s, **over),
                     init=synchronised_seeds(problem, 10), callback=cb)
-    return dataclasses.replace(r, x=to_x(r.x[None, :])[0], history=tuple(in_x(h) for h in r.history))
+    xs = to_x(np.array([h.best_x for h in r.history]))
+    hist = tuple(dataclasses.replace(h, best_x=xh) for h, xh in zip(r.history, xs))
+    return dataclasses.replace(r, x=to_x(r.x[None, :])[0], history=hist)
 
 
 def synchronised_seeds(problem: Problem, n: int) -> np.ndarray:
