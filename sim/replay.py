@@ -10,11 +10,11 @@ than the plan's dt of 5 ms) from rest at A to t_k + ``validation.settle_time``.
 **Integrator: RK4.** The controller is digital: its torque is held over each step (zero-order
 hold), as on a real 1 kHz drive. With RK4 the integration error of the plant over a step is of
 fourth order, so what the replay measures is the controller's error, not the integrator's.
-Semi-implicit Euler (MuJoCo's default) has first-order error of the same size as the effect being
-measured: on a feasible optimum its tracking error comes out about twice RK4's (1.3e-4 against
-6e-5 rad at 1 ms), and the excess is integration error. The implicit integrators only help with
-stiff damping or velocity-dependent actuators, and this plant has neither, since the PD law is
-explicit. RK4 costs about 4 force evaluations per step, about 10 µs here, well inside the budget.
+Semi-implicit Euler (MuJoCo's default) has first-order error, and that error dominates. On a
+feasible optimum at 1 ms its tracking error is 1.6e-4 rad, against RK4's 3e-7 rad. The implicit
+integrators give the same 1.6e-4 rad: they only help with stiff damping or velocity-dependent
+actuators, and this plant has neither, since the PD law is explicit. RK4 costs four force
+evaluations per step, about 10 µs here, well inside the budget.
 
 **Control.** At every step time t_j the controller reads the simulated state (q, q̇) and commands
 
@@ -29,7 +29,9 @@ torque ramps (about 800 N·m/s at the start of the paper's cycle) that lag is 0.
 then makes up for it: on a feasible optimum the tracking error is about 7e-5 rad, and the
 corrections reach 0.15 N·m, beyond a limit the plan only touches. At the midpoint the tracking
 error is about 3e-7 rad and the corrections stay below 1 mN·m. The open-loop diagnostic mode sends
-τ_ff alone. The motors clamp the command at ±M_max as a real drive does. The replay records the
+τ_ff alone. For most of the cycle the arm is an inverted double pendulum, so open loop it falls
+away from the plan even where no drive clamps. A feasible optimum's open-loop error also reaches
+radians. The motors clamp the command at ±M_max as a real drive does. The replay records the
 commanded torque (before the clamp) and the applied one (MuJoCo's ``actuator_force``).
 
 **Speed.** The plan (q, q̇, q̈, τ_ff and the PD offsets) is computed for all step times up front,

@@ -145,6 +145,14 @@ def test_paper_optimum_open_loop_falls_away(paper_open_loop):
     np.testing.assert_array_equal(r.replay.tau_cmd, r.replay.tau_ff)
 
 
+def test_open_loop_falls_away_even_where_nothing_clamps(scenario):
+    """The arm is an unstable (inverted) double pendulum: open loop, the feasible cycle's
+    feed-forward never reaches a limit and the arm still leaves the plan."""
+    r = validate(scenario, X_FEASIBLE, open_loop=True, keep_replay=False)
+    assert r.saturated_steps == 0
+    assert r.max_tracking_error.max() > _OPEN_LOOP_LARGE
+
+
 def test_heavier_payload_makes_the_nominal_optimum_fail(scenario, feasible):
     assert feasible.passed
     arm = scenario.problem.arm
