@@ -1,0 +1,203 @@
+"""PNG figures of a run, for readers without the Rerun viewer (``workcycle run --plots``).
+
+:func:`write_plots` draws the paper's Figs. 6-8 from a replay and the search's convergence from
+its history, with matplotlib's Agg backend (no display needed). matplotlib is the optional extra
+``workcycle[plots]``; it is imported only when the figures are drawn.
+
+Files written into the folder:
+
+* ``fig6_joint_velocities.png``: planned and simulated joint velocities [rad/s], and their
+  difference.
+* ``fig7_torques.png``: per joint, the analytic (feed-forward), commanded and applied torques
+  [N·m] with the limits ±M_max.
+* ``fig8_trajectories.png``: the end-effector path (planned and simulated) and the path of joint 3,
+  projected on the base frame's planes xy, xz and yz [m], with points A and B and the arm at both.
+* ``convergence.png``: best f, its penalty and violation, and the swarm's spread against the
+  iteration (only when the history is not empty).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from optimizer.kinematics import joint_positions
+from optimizer.pso import IterLog
+from optimizer.scenario import Scenario
+
+__all__ = ["write_plots", "FILES", "MISSING_MATPLOTLIB"]
+
+FILES = {
+    "fig6": "fig6_joint_velocities.png",
+    "fig7": "fig7_torques.png",
+    "fig8": "fig8_trajectories.png",
+    "convergence": "convergence.png",
+}
+MISSING_MATPLOTLIB = "--plots: needs matplotlib; install workcycle[plots]"
+
+_DPI = 120
+_JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c")
+_LIMIT_COLOR = "#d62728"
+
+
+def _figure(width, height):
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise ValueError(MISSING_MATPLOTLIB) from None
+    fig = Figure(figsize=(width, height), dpi=_DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _mark_cycle_end(ax, tk) -> None:
+    ax.axvline(tk, color="0.4", lw=0.8, ls=":", label=f"t_k = {tk:.3f} s")
+
+
+def _fig6(replay, title):
+    t = np.asarray(replay.time)
+    plan, sim = np.asarray(replay.qd_plan), np.asarray(replay.qd_sim)
+    fig = _figure(9, 6.5)
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
+    for i, c in enumerate(_JOINT_COLORS):
+        top.plot(t, plan[:, i], color=c, lw=3.5, alpha=0.35, label=f"joint {i + 1} planned")
+        top.plot(t, sim[:, i], color=c, lw=1.2, label=f"joint {i + 1} simulated")
+        bottom.plot(t, sim[:, i] - plan[:, i], color=c, lw=1.0, label=f"joint {i + 1}")
+    _mark_cycle_end(top, replay.cycle_time)
+    top.set_ylabel("joint velocity [rad/s]")
+    top.set_title(f"Fig. 6: joint velocities, planned and simulated — {title}")
+    top.legend(loc="upper right", fontsize=8, ncols=2)
+    top.grid(alpha=0.3)
+    bottom.set_ylabel("simulated − planned\n[rad/s]")
+    bottom.set_xlabel("time [s]")
+    bottom.grid(alpha=0.3)
+    bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    return fig
+
+
+def _fig7(replay, title):
+    t = np.asarray(replay.time)
+    lim = np.asarray(replay.torque_limit, dtype=float)
+    fig = _figure(9, 8)
+    axes = fig.subplots(3, 1, sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(t, np.asarray(replay.tau_ff)[:, i], color="#1f77b4", lw=3.5, alpha=0.35, label="analytic (feed-forward)")
+        ax.plot(t, np.asarray(replay.tau_cmd)[:, i], color="#ff7f0e", lw=1.0, label="commanded")
+        ax.plot(t, np.asarray(replay.tau_applied)[:, i], color="#2ca02c", lw=1.0, ls="--", label="applied")
+        for sign in (1, -1):
+            ax.axhline(sign * lim[i], color=_LIMIT_COLOR, lw=1.0, ls="-.",
+                       label="limits ±M_max" if sign > 0 else None)
+        peak = float(np.max(np.abs(np.asarray(replay.tau_applied)[:, i])))
+        ax.set_ylabel(f"M{i + 1} [N·m]")
+        ax.set_title(f"joint {i + 1}: peak |applied| {peak:.3f} of {lim[i]:g} N·m", fontsize=9, loc="left")
+        ax.set_ylim(-1.15 * lim[i], 1.15 * lim[i])
+        ax.grid(alpha=0.3)
+        _mark_cycle_end(ax, replay.cycle_time)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncols=5)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Fig. 7: joint torques — {title}")
+    return fig
+
+
+def _fig8(scenario, replay, title):
+    arm = scenario.problem.arm
+    elbow = joint_positions(np.asarray(replay.q_sim), arm)[:, 2]
+    pose_a = joint_positions(scenario.problem.q_start, arm)
+    pose_b = joint_positions(scenario.problem.q_end, arm)
+    planned, simulated = np.asarray(replay.ee_plan), np.asarray(replay.ee_sim)
+    fig = _figure(13, 5)
+    axes = fig.subplots(1, 3)
+    for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz")):
+        for pose, name in ((pose_a, "A"), (pose_b, "B")):
+            ax.plot(pose[:, a], pose[:, b], color="0.6", lw=2.5, marker="o", ms=4,
+                    label="arm at A and at B" if name == "A" else None)
+        ax.plot(planned[:, a], planned[:, b], color="#1f77b4", lw=4, alpha=0.35, label="end effector, planned")
+        ax.plot(simulated[:, a], simulated[:, b], color="#1f77b4", lw=1.2, label="end effector, simulated")
+        ax.plot(elbow[:, a], elbow[:, b], color="#ff7f0e", lw=1.2, label="joint 3, simulated")
+        ax.plot(pose_a[1, a], pose_a[1, b], "s", color="#2ca02c", ms=6, label="joint 2 (fixed)")
+        for pose, name in ((pose_a, "A"), (pose_b, "B")):
+            ax.plot(pose[3, a], pose[3, b], "o", color=_LIMIT_COLOR, ms=7)
+            ax.annotate(name, (pose[3, a], pose[3, b]), textcoords="offset points", xytext=(6, 6),
+                        color=_LIMIT_COLOR, fontweight="bold")
+        ax.set_xlabel(f"{plane[0]} [m]")
+        ax.set_ylabel(f"{plane[1]} [m]")
+        ax.set_title(f"plane {plane}")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=7)
+    fig.suptitle(f"Fig. 8: trajectories of the end effector and joint 3 in the base frame — {title}")
+    return fig
+
+
+def _convergence(history: Sequence[IterLog], title):
+    it = np.array([h.iteration for h in history])
+    f = np.array([h.best_f for h in history])
+    feas = np.array([bool(h.best_feasible) for h in history])
+    pen = np.array([h.best_penalty for h in history])
+    vio = np.array([h.best_violation for h in history])
+    spread = np.array([h.spread for h in history])
+    fig = _figure(9, 8)
+    ax_f, ax_p, ax_s = fig.subplots(3, 1, sharex=True)
+    ax_f.plot(it, f, color="#1f77b4", lw=1.2)
+    ax_f.plot(it[feas], f[feas], ".", color="#2ca02c", ms=3, label="best is feasible")
+    ax_f.plot(it[~feas], f[~feas], ".", color=_LIMIT_COLOR, ms=3, label="best is infeasible")
+    ax_f.set_ylabel("best f [N²·m²·s]")
+    ax_f.set_title(f"final best f = {f[-1]:.2f} ({'feasible' if feas[-1] else 'infeasible'})", fontsize=9, loc="left")
+    ax_f.legend(loc="upper right", fontsize=8)
+    ax_p.plot(it, pen, color=_LIMIT_COLOR, lw=1.2, label="penalty F of the best [f units]")
+    ax_p.plot(it, vio, color="#ff7f0e", lw=1.2, label="violation Σ max(σ, 0) of the best")
+    ax_p.set_yscale("symlog", linthresh=1e-3)
+    ax_p.set_ylabel("penalty, violation")
+    ax_p.legend(loc="upper right", fontsize=8)
+    ax_s.plot(it, spread, color="#2ca02c", lw=1.2)
+    if np.all(spread > 0):
+        ax_s.set_yscale("log")
+    ax_s.set_ylabel("swarm spread\n[fraction of the box]")
+    ax_s.set_xlabel("iteration")
+    phases = [h.phase for h in history]
+    for k in range(1, len(history)):
+        if phases[k] != phases[k - 1] and phases[k] != "swarm":
+            for ax in (ax_f, ax_p, ax_s):
+                ax.axvline(it[k], color="0.85", lw=0.6, zorder=0)
+    for ax in (ax_f, ax_p, ax_s):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Search convergence — {title}" + (" (grey lines: polish/restart phases start)"
+                                                    if any(p != "swarm" for p in phases) else ""))
+    return fig
+
+
+def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) -> list[Path]:
+    """Draw Figs. 6-8 of a replay and the convergence of its search as PNG files.
+
+    Args:
+      folder: an existing folder; the files (see :data:`FILES`) are replaced if present.
+      scenario: the scenario of the cycle (arm, points A and B, name).
+      replay: a :class:`sim.replay.Replay`: ``time`` (n,) [s], ``qd_plan``/``qd_sim`` (n, 3)
+        [rad/s], ``q_sim`` (n, 3) [rad], ``tau_ff``/``tau_cmd``/``tau_applied`` (n, 3) [N·m],
+        ``ee_plan``/``ee_sim`` (n, 3) [m], ``torque_limit`` (3,) [N·m], ``cycle_time`` [s].
+      history: the search's IterLog entries; the convergence figure is skipped when empty.
+    Returns:
+      The paths written, in the order of :data:`FILES`.
+    Raises:
+      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
+      FileNotFoundError: folder does not exist.
+    """
+    folder = Path(folder)
+    _figure(1, 1)  # fail early, before anything is drawn, if matplotlib is missing
+    if not folder.is_dir():
+        raise FileNotFoundError(f"plots: no such folder {str(folder)!r}")
+    title = f"scenario {scenario.name!r}, t_k = {replay.cycle_time:.3f} s"
+    figures = {"fig6": lambda: _fig6(replay, title), "fig7": lambda: _fig7(replay, title),
+               "fig8": lambda: _fig8(scenario, replay, title)}
+    if len(history):
+        figures["convergence"] = lambda: _convergence(list(history), f"scenario {scenario.name!r}")
+    out = []
+    for key, draw in figures.items():
+        path = folder / FILES[key]
+        draw().savefig(path, dpi=_DPI)
+        out.append(path)
+    return out

@@ -1,0 +1,79 @@
+"""The PNG figures of `workcycle run --plots`."""
+
+import struct
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from optimizer.scenario import load  # noqa: E402
+from optimizer.search import optimize  # noqa: E402
+from sim.plots import FILES, MISSING_MATPLOTLIB, write_plots  # noqa: E402
+from sim.replay import replay as run_replay  # noqa: E402
+
+# A feasible cycle of the paper's scenario near the optimum.
+X_FEASIBLE = np.array([0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+# A readable figure: at least this many pixels each way (the figures are about 1000 px wide).
+MIN_WIDTH, MIN_HEIGHT = 800, 500
+# More than this would be a sign of a runaway canvas.
+MAX_SIDE = 4000
+# Share of pixels that are not white: a drawn figure has axes, text and curves.
+MIN_INK = 0.02
+
+
+def _png_size(path):
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE, f"{path.name}: not a PNG"
+    assert data[12:16] == b"IHDR", f"{path.name}: no IHDR chunk"
+    return struct.unpack(">II", data[16:24])
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    sc = load()
+    history = optimize(sc.problem, np.random.default_rng(3), "paper", particles=30, iterations=6,
+                       search=sc.search).history
+    return sc, run_replay(sc, X_FEASIBLE), history
+
+
+def test_writes_the_four_figures(inputs, tmp_path):
+    import matplotlib.image
+
+    sc, rep, history = inputs
+    paths = write_plots(tmp_path, sc, rep, history)
+    assert [p.name for p in paths] == list(FILES.values())
+    for p in paths:
+        assert p.parent == tmp_path and p.is_file()
+        w, h = _png_size(p)
+        assert MIN_WIDTH <= w <= MAX_SIDE and MIN_HEIGHT <= h <= MAX_SIDE, f"{p.name}: {w}x{h}"
+        img = matplotlib.image.imread(p)
+        ink = np.mean(np.any(img[..., :3] < 0.95, axis=-1))
+        assert ink >= MIN_INK, f"{p.name}: looks blank ({ink:.3%} ink)"
+
+
+def test_no_convergence_figure_without_history(inputs, tmp_path):
+    sc, rep, _ = inputs
+    paths = write_plots(tmp_path, sc, rep, [])
+    assert [p.name for p in paths] == [FILES["fig6"], FILES["fig7"], FILES["fig8"]]
+    assert not (tmp_path / FILES["convergence"]).exists()
+
+
+def test_missing_folder(inputs, tmp_path):
+    sc, rep, history = inputs
+    with pytest.raises(FileNotFoundError):
+        write_plots(tmp_path / "nope", sc, rep, history)
+
+
+def test_missing_matplotlib_is_a_one_line_error(inputs, tmp_path, monkeypatch):
+    sc, rep, history = inputs
+    # A None entry in sys.modules makes the import raise ImportError.
+    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg"):
+        monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(ValueError) as e:
+        write_plots(tmp_path, sc, rep, history)
+    assert str(e.value) == MISSING_MATPLOTLIB == "--plots: needs matplotlib; install workcycle[plots]"
+    assert list(tmp_path.iterdir()) == []
