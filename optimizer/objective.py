@@ -29,6 +29,12 @@ __all__ = ["Problem", "Evaluation", "constraint_names", "penalty", "paper_h", "R
 #: (about 0.2 % at dt = 5 ms, tested), so such a joint is feasible either way.
 REFINE_MARGIN = 0.02
 
+#: A peak torque counts as within its limit only this far below it [N·m]. The continuous peak
+#: is exact to about 1e-12 N·m, and MuJoCo's inverse dynamics agrees with this model to about
+#: 1e-12 N·m, so an optimum on its limit could otherwise fail the replay's no-tolerance check by
+#: round-off alone.
+TORQUE_ROUNDOFF = 1e-9
+
 
 def constraint_names() -> tuple[str, ...]:
     """Names of the 18 constraints σ_k(x) <= 0, in the order of Evaluation.sigma."""
@@ -245,7 +251,7 @@ class Problem:
         tm = timing(x, self.path, self.t_accel, self.t_const, self.cycle_cap)
         v, t0 = x[:, :3], x[:, 3:]
         sigma = np.concatenate(
-            [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - lim, -tm.cruise], axis=1
+            [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise], axis=1
         )
         # A joint with no path to travel has no cruise to keep positive.
         sigma[:, 15:18] = np.where(self.path == 0.0, 0.0, sigma[:, 15:18])

@@ -280,7 +280,8 @@ def _resolve_point(where: str, spec: dict, arm: ArmParams) -> np.ndarray:
         raise ScenarioError(str(e)) from None
 
 
-ArmLoader = Callable[[Path], ArmParams]
+#: Reads an MJCF file: returns the arm and its motors' torque limits (3,) [N·m].
+ArmLoader = Callable[[Path], tuple[ArmParams, np.ndarray]]
 
 
 def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None = None) -> Scenario:
@@ -289,7 +290,9 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
     Args:
       text: the TOML document.
       source: the file it came from; relative paths in it are taken from its folder.
-      arm_from_mjcf: reads ArmParams from an MJCF file; needed only when robot.mjcf is set.
+      arm_from_mjcf: reads the arm and its torque limits from an MJCF file; needed only when
+        robot.mjcf is set. The file's motor ranges are then the torque limits, and a
+        limits.torque that differs from them is an error.
     """
     where = source.name if source else "scenario"
     try:
@@ -310,9 +313,15 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
         if arm_from_mjcf is None:
             raise ScenarioError("robot.mjcf: reading an MJCF needs the simulator (use the workcycle CLI)")
         try:
-            arm = arm_from_mjcf(mjcf)
+            arm, motor_limits = arm_from_mjcf(mjcf)
         except ValueError as e:
             raise ScenarioError(f"robot.mjcf: {e}") from None
+        motor_limits = [float(a) for a in motor_limits]
+        if ("limits", "torque") in given and t["limits"]["torque"] != motor_limits:
+            raise ScenarioError(
+                f"limits.torque: {t['limits']['torque']} differs from the motor ranges "
+                f"{motor_limits} of robot.mjcf")
+        t["limits"]["torque"] = motor_limits
         if ("robot", "payload") in given:
             arm = arm.replace(payload=robot["payload"])
         robot.update(lengths=list(arm.lengths), masses=list(arm.masses), com=list(arm.com),

@@ -29,13 +29,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def load_scenario(path: str | None) -> Scenario:
-    """Load a scenario, reading the arm from an MJCF when the file names one."""
+    """Load a scenario, reading the arm and its torque limits from an MJCF when it names one."""
     from optimizer import scenario
 
     def arm_from_mjcf(p: Path):
-        from sim.model import params_from_mjcf
+        from sim.model import arm_from_mjcf
 
-        return params_from_mjcf(p)
+        return arm_from_mjcf(p)
 
     return scenario.load(path, arm_from_mjcf=arm_from_mjcf)
 

@@ -245,6 +245,16 @@ def _one_line(message: str) -> str:
     return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
+def _compile_file(path: str | Path) -> mujoco.MjModel:
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"no such file {str(p)!r}")
+    try:
+        return mujoco.MjModel.from_xml_path(str(p))
+    except ValueError as e:
+        raise ValueError(f"{p.name}: not a valid MuJoCo model: {_one_line(e)}") from None
+
+
 def params_from_mjcf(path: str | Path) -> ArmParams:
     """Compile an MJCF file and read the arm from it (see :func:`params_from_model`).
 
@@ -252,14 +262,17 @@ def params_from_mjcf(path: str | Path) -> ArmParams:
       ValueError: the file is missing, not a MuJoCo model, or not a chain of this shape; the
         message is one line.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"no such file {str(p)!r}")
-    try:
-        model = mujoco.MjModel.from_xml_path(str(p))
-    except ValueError as e:
-        raise ValueError(f"{p.name}: not a valid MuJoCo model: {_one_line(e)}") from None
-    return params_from_model(model)
+    return params_from_model(_compile_file(path))
+
+
+def arm_from_mjcf(path: str | Path) -> tuple[ArmParams, np.ndarray]:
+    """The arm and the motors' torque limits (3,) [N·m] of an MJCF file, compiled once.
+
+    Raises:
+      ValueError: as :func:`params_from_mjcf` and :func:`torque_limits_from_model`.
+    """
+    model = _compile_file(path)
+    return params_from_model(model), torque_limits_from_model(model)
 
 
 def _vec3(name: str, value, lo: float = 0.0) -> np.ndarray:

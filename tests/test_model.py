@@ -215,3 +215,18 @@ def test_scenario_can_name_the_mjcf(tmp_path):
     sc = load_scenario(str(sc_file))
     assert sc.problem.arm == PAPER_ARM.replace(payload=2.5)
     assert sc.mjcf == heavy.resolve()
+
+
+def test_scenario_takes_the_torque_limits_of_its_mjcf(tmp_path):
+    from optimizer.scenario import ScenarioError
+    from sim.cli import load_scenario
+
+    weak = _edited(tmp_path, 'ctrlrange="-30 30" forcerange="-30 30"', 'ctrlrange="-25 25" forcerange="-25 25"')
+    sc_file = tmp_path / "s.toml"
+    sc_file.write_text(f'[robot]\nmjcf = "{weak.name}"\n', encoding="utf-8")
+    np.testing.assert_array_equal(load_scenario(str(sc_file)).problem.torque_limit, [10, 50, 25])
+    sc_file.write_text(f'[robot]\nmjcf = "{weak.name}"\n[limits]\ntorque = [10, 50, 30]\n', encoding="utf-8")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(str(sc_file))
+    assert str(e.value) == ("limits.torque: [10.0, 50.0, 30.0] differs from the motor ranges "
+                            "[10.0, 50.0, 25.0] of robot.mjcf")

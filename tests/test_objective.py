@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from optimizer.dynamics import inverse_dynamics
-from optimizer.objective import CONSTRAINTS, REFINE_MARGIN, paper_h, penalty
+from optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF, paper_h, penalty
 from optimizer.scenario import load
 
 _PAPER_F = 4765.15  # eq. (18)
@@ -169,7 +169,8 @@ def test_sigma_values_follow_eq10_11(problem):
     np.testing.assert_allclose(ev.sigma[0, 3:6], x[:3] - 1.15)
     np.testing.assert_allclose(ev.sigma[0, 6:9], -x[3:])
     np.testing.assert_allclose(ev.sigma[0, 9:12], x[3:] - (10.0 - td - 0.2 - 0.2))
-    np.testing.assert_allclose(ev.sigma[0, 12:15], ev.peak_torque[0] - [10, 50, 30])
+    np.testing.assert_allclose(ev.sigma[0, 12:15], ev.peak_torque[0] - (np.array([10, 50, 30]) - TORQUE_ROUNDOFF),
+                               rtol=0, atol=1e-12)
     np.testing.assert_allclose(ev.sigma[0, 15:18], -td)
 
 
@@ -186,7 +187,8 @@ def test_torque_reserve_tightens_the_limit(problem):
     xs = _near_boundary(problem, 30, seed=3)
     loose_ev, tight_ev = problem.evaluate(xs), tight.evaluate(xs)
     np.testing.assert_allclose(tight_ev.sigma[:, 12:15],
-                               tight_ev.peak_torque - 0.99 * np.array([10, 50, 30]))
+                               tight_ev.peak_torque - (0.99 * np.array([10, 50, 30]) - TORQUE_ROUNDOFF),
+                               rtol=0, atol=1e-12)
     assert loose_ev.feasible.any() and not tight_ev.feasible.any()
 
 
