@@ -5,7 +5,7 @@ Run: python benchmarks/bench_recording.py [--repeats N] [--plots]
 Runs the default search on the paper's scenario (its time is printed but not part of the figure),
 replays the optimum at the scenario's timestep (1 ms: a ~6 s cycle is ~6 000 samples), then
 writes the recording of that replay, the search's full history and its candidate N times, and
-prints the median and fastest wall time and the file size. `workcycle run` must take at most
+prints the median and fastest wall time and the file size, and the one-off import of rerun. `workcycle run` must take at most
 5 s end to end, so the recording should take well under 1 s.
 """
 
@@ -22,7 +22,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from optimizer.scenario import load  # noqa: E402
 from optimizer.search import optimize  # noqa: E402
-from sim.recording import write_recording  # noqa: E402
 from sim.replay import validate  # noqa: E402
 
 
@@ -46,6 +45,11 @@ def main() -> None:
     print(f"search {t_search:.2f} s ({len(result.history)} iterations, f {result.f:.2f}); "
           f"replay + validation {t_replay:.3f} s ({len(rep.time)} samples, t_k {rep.cycle_time:.3f} s, "
           f"step {rep.timestep * 1e3:g} ms, {'passed' if report.passed else 'FAILED'})")
+
+    t0 = time.perf_counter()
+    import rerun  # noqa: F401  (once per process; `workcycle run` counts it in its recording time)
+    from sim.recording import write_recording
+    print(f"import rerun and sim.recording: {(time.perf_counter() - t0) * 1e3:.0f} ms (once per process)")
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "recording.rrd"

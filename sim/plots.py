@@ -48,7 +48,9 @@ def _figure(width, height):
         from matplotlib.figure import Figure
     except ImportError:
         raise ValueError(MISSING_MATPLOTLIB) from None
-    fig = Figure(figsize=(width, height), dpi=_DPI, layout="constrained")
+    # Fixed margins (set by each figure) rather than a layout engine: constrained layout would
+    # double the time to draw.
+    fig = Figure(figsize=(width, height), dpi=_DPI)
     FigureCanvasAgg(fig)
     return fig
 
@@ -62,6 +64,7 @@ def _fig6(replay, title):
     plan, sim = np.asarray(replay.qd_plan), np.asarray(replay.qd_sim)
     fig = _figure(9, 6.5)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
+    fig.subplots_adjust(left=0.11, right=0.98, top=0.94, bottom=0.08, hspace=0.08)
     for i, c in enumerate(_JOINT_COLORS):
         top.plot(t, plan[:, i], color=c, lw=3.5, alpha=0.35, label=f"joint {i + 1} planned")
         top.plot(t, sim[:, i], color=c, lw=1.2, label=f"joint {i + 1} simulated")
@@ -69,7 +72,7 @@ def _fig6(replay, title):
     _mark_cycle_end(top, replay.cycle_time)
     top.set_ylabel("joint velocity [rad/s]")
     top.set_title(f"Fig. 6: joint velocities, planned and simulated — {title}")
-    top.legend(loc="upper right", fontsize=8, ncols=2)
+    top.legend(loc="center right", fontsize=8, ncols=2)
     top.grid(alpha=0.3)
     bottom.set_ylabel("simulated − planned\n[rad/s]")
     bottom.set_xlabel("time [s]")
@@ -83,6 +86,7 @@ def _fig7(replay, title):
     lim = np.asarray(replay.torque_limit, dtype=float)
     fig = _figure(9, 8)
     axes = fig.subplots(3, 1, sharex=True)
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.92, bottom=0.11, hspace=0.25)
     for i, ax in enumerate(axes):
         ax.plot(t, np.asarray(replay.tau_ff)[:, i], color="#1f77b4", lw=3.5, alpha=0.35, label="analytic (feed-forward)")
         ax.plot(t, np.asarray(replay.tau_cmd)[:, i], color="#ff7f0e", lw=1.0, label="commanded")
@@ -97,7 +101,7 @@ def _fig7(replay, title):
         ax.grid(alpha=0.3)
         _mark_cycle_end(ax, replay.cycle_time)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncols=5)
+    fig.legend(handles, labels, loc="lower center", fontsize=8, ncols=5)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"Fig. 7: joint torques — {title}")
     return fig
@@ -111,6 +115,7 @@ def _fig8(scenario, replay, title):
     planned, simulated = np.asarray(replay.ee_plan), np.asarray(replay.ee_sim)
     fig = _figure(13, 5)
     axes = fig.subplots(1, 3)
+    fig.subplots_adjust(left=0.05, right=0.99, top=0.87, bottom=0.11, wspace=0.22)
     for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz")):
         for pose, name in ((pose_a, "A"), (pose_b, "B")):
             ax.plot(pose[:, a], pose[:, b], color="0.6", lw=2.5, marker="o", ms=4,
@@ -142,6 +147,7 @@ def _convergence(history: Sequence[IterLog], title):
     spread = np.array([h.spread for h in history])
     fig = _figure(9, 8)
     ax_f, ax_p, ax_s = fig.subplots(3, 1, sharex=True)
+    fig.subplots_adjust(left=0.12, right=0.98, top=0.92, bottom=0.07, hspace=0.12)
     ax_f.plot(it, f, color="#1f77b4", lw=1.2)
     ax_f.plot(it[feas], f[feas], ".", color="#2ca02c", ms=3, label="best is feasible")
     ax_f.plot(it[~feas], f[~feas], ".", color=_LIMIT_COLOR, ms=3, label="best is infeasible")
