@@ -1,7 +1,8 @@
 """Compiled swarm evaluation: profile, dynamics, cost integral and continuous torque peaks.
 
-The kernel compiles the very functions the NumPy code uses (``profile.phase`` and
-``dynamics.torque_from_trig``), so the two paths cannot drift apart; tests compare them.
+The kernel compiles the very functions the NumPy code uses (``profile.local_motion`` with its
+helpers, and ``dynamics.torque_from_trig``), so the two paths cannot drift apart; tests compare
+them.
 
 Per particle it samples the cycle [0, T] (T = min(t_k, horizon)) on N = 2·⌈T / (2·dt)⌉ equal
 intervals of h = T / N <= dt and integrates M_i² with composite Simpson's rule. The samples are
@@ -15,16 +16,59 @@ converges to the true maximum of the piecewise smooth, locally unimodal torque, 
 
 from __future__ import annotations
 
+import hashlib
 import math
+import types
+from pathlib import Path
 
 import numba
 import numpy as np
 
-from .dynamics import torque_from_trig
-from .profile import phase
+from . import dynamics, profile
 
-_phase = numba.njit(inline="always", cache=True, fastmath=True)(phase)
-_torque = numba.njit(inline="always", cache=True, fastmath=True)(torque_from_trig)
+
+def _stale_cache_guard() -> None:
+    """Drop this module's compile cache when a source it inlines has changed.
+
+    Numba keys a cached kernel on the kernel's own file only, not on the functions it inlines
+    from profile.py and dynamics.py; so the cache is tied to a hash of all three here.
+    """
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for name in ("_kernel.py", "profile.py", "dynamics.py"):
+        digest.update((here / name).read_bytes())
+    cache = here / "__pycache__"
+    stamp = cache / "_kernel.sources.sha256"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for f in cache.glob("_kernel.*.nb[ic]"):
+            f.unlink()
+        stamp.write_text(digest.hexdigest())
+    except OSError:  # a read-only install: numba then does not cache either
+        pass
+
+
+_stale_cache_guard()
+_jit = numba.njit(inline="always", cache=True, fastmath=True)
+
+
+def _compile(fn, **deps):
+    """Compile a NumPy-path function for scalars, its calls bound to compiled versions."""
+    g = dict(fn.__globals__)
+    g.update(deps)
+    return _jit(types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__))
+
+
+_torque = _compile(dynamics.torque_from_trig)
+_duration = _compile(profile.duration)
+_phase = _compile(profile.phase)
+_trapezoid = _compile(profile.trapezoid_phase)
+_local = _compile(profile.local_motion, phase=_phase, trapezoid_phase=_trapezoid, duration=_duration)
 
 # Golden-section iterations: shrink a 2·dt bracket by 0.618⁶⁰ ≈ 3e-13, far below 1e-12 s.
 _GOLDEN_ITERS = 60
@@ -32,52 +76,70 @@ _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @numba.njit(inline="always", cache=True, fastmath=True)
-def _joint_at(t, t0, v, ta, tz, s):
+def _joint_at(model, t, t0, v, ta, tz, s):
     """Displacement from A, velocity and acceleration of one joint at time t (scalars)."""
     if v <= 0.0 or s == 0.0:
         return 0.0, 0.0, 0.0
-    delta = abs(s) / v
-    sgn = 1.0 if s > 0.0 else -1.0
     tau = t - t0
-    if tau >= delta + 2.0 * ta + tz:
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= _duration(model, abs(s), v, ta, tz):
         return s, 0.0, 0.0
-    p0, v0, a0 = _phase(tau, v, ta, tz)
-    p1, v1, a1 = _phase(tau - delta, v, ta, tz)
-    return sgn * (p0 - p1), sgn * (v0 - v1), sgn * (a0 - a1)
+    return _local(model, tau, v, s, ta, tz)
 
 
 @numba.njit(inline="always", cache=True, fastmath=True)
-def _fill(m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
-    """One joint's q, qd, qdd at the samples i·h, i < m, written into q, qd, qdd."""
+def _fill(model, m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
+    """One joint's q, qd, qdd at the samples i·h, i < m, written into q, qd, qdd.
+
+    The model is chosen outside the sample loops, whose bodies are branch-free so that they
+    vectorise; the samples after the motion's end are then set to B exactly.
+    """
     if v <= 0.0 or s == 0.0:
         for i in range(m):
             q[i] = q0
             qd[i] = 0.0
             qdd[i] = 0.0
         return
-    delta = abs(s) / v
+    s_abs = abs(s)
     sgn = 1.0 if s > 0.0 else -1.0
-    for i in range(m):
-        tau = i * h - t0
-        p0, v0, a0 = _phase(tau, v, ta, tz)
-        p1, v1, a1 = _phase(tau - delta, v, ta, tz)
-        q[i] = q0 + sgn * (p0 - p1)
-        qd[i] = sgn * (v0 - v1)
-        qdd[i] = sgn * (a0 - a1)
-    t_end = t0 + delta + 2.0 * ta + tz
-    first = max(0, int(math.ceil((t_end) / h)) - 1) if h > 0.0 else m
-    for i in range(first, m):
-        if i * h - t0 >= delta + 2.0 * ta + tz:
+    t_end = _duration(model, s_abs, v, ta, tz)
+    delta = s_abs / v
+    if model == 0:
+        for i in range(m):
+            tau = i * h - t0
+            p0, v0, a0 = _phase(tau, v, ta, tz)
+            p1, v1, a1 = _phase(tau - delta, v, ta, tz)
+            q[i] = q0 + sgn * (p0 - p1)
+            qd[i] = sgn * (v0 - v1)
+            qdd[i] = sgn * (a0 - a1)
+    elif model == 1:
+        for i in range(m):
+            tau = i * h - t0
+            p0, v0, a0 = _trapezoid(tau, v, tz)
+            p1, v1, a1 = _trapezoid(tau - delta, v, tz)
+            q[i] = q0 + sgn * (p0 - p1)
+            qd[i] = sgn * (v0 - v1)
+            qdd[i] = sgn * (a0 - a1)
+    else:
+        for i in range(m):
+            a, b, c = _local(model, i * h - t0, v, s, ta, tz)
+            q[i] = q0 + a
+            qd[i] = b
+            qdd[i] = c
+    first = int(math.ceil((t0 + t_end) / h)) - 1 if h > 0.0 else m
+    for i in range(max(first, 0), m):
+        if i * h - t0 >= t_end:
             q[i] = q0 + s
             qd[i] = 0.0
             qdd[i] = 0.0
 
 
 @numba.njit(cache=True, fastmath=True)
-def _abs_torque(t, j, xp, qa, s, ta, tz, k):
-    d1, qd1, qdd1 = _joint_at(t, xp[3], xp[0], ta[0], tz[0], s[0])
-    d2, qd2, qdd2 = _joint_at(t, xp[4], xp[1], ta[1], tz[1], s[1])
-    d3, qd3, qdd3 = _joint_at(t, xp[5], xp[2], ta[2], tz[2], s[2])
+def _abs_torque(t, j, xp, qa, s, ta, tz, k, models):
+    d1, qd1, qdd1 = _joint_at(models[0], t, xp[3], xp[0], ta[0], tz[0], s[0])
+    d2, qd2, qdd2 = _joint_at(models[1], t, xp[4], xp[1], ta[1], tz[1], s[1])
+    d3, qd3, qdd3 = _joint_at(models[2], t, xp[5], xp[2], ta[2], tz[2], s[2])
     q2 = qa[1] + d2
     q3 = qa[2] + d3
     m = _torque(k, math.sin(q2), math.cos(q2), math.sin(q3), math.cos(q3),
@@ -86,52 +148,53 @@ def _abs_torque(t, j, xp, qa, s, ta, tz, k):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _golden_max(lo, hi, j, xp, qa, s, ta, tz, k):
+def _golden_max(lo, hi, j, xp, qa, s, ta, tz, k, models):
     a = lo
     b = hi
     c = b - _INVPHI * (b - a)
     d = a + _INVPHI * (b - a)
-    fc = _abs_torque(c, j, xp, qa, s, ta, tz, k)
-    fd = _abs_torque(d, j, xp, qa, s, ta, tz, k)
+    fc = _abs_torque(c, j, xp, qa, s, ta, tz, k, models)
+    fd = _abs_torque(d, j, xp, qa, s, ta, tz, k, models)
     for _ in range(_GOLDEN_ITERS):
         if fc >= fd:
             b = d
             d = c
             fd = fc
             c = b - _INVPHI * (b - a)
-            fc = _abs_torque(c, j, xp, qa, s, ta, tz, k)
+            fc = _abs_torque(c, j, xp, qa, s, ta, tz, k, models)
         else:
             a = c
             c = d
             fc = fd
             d = a + _INVPHI * (b - a)
-            fd = _abs_torque(d, j, xp, qa, s, ta, tz, k)
+            fd = _abs_torque(d, j, xp, qa, s, ta, tz, k, models)
     if fc >= fd:
         return fc, c
     return fd, d
 
 
 @numba.njit(cache=True, fastmath=True)
-def cycle_end(xp, s, ta, tz):
+def cycle_end(xp, s, ta, tz, models):
     """t_k of one particle [s]; inf if a joint that must move never starts."""
     t_end = 0.0
     for j in range(3):
         if s[j] != 0.0:
             if xp[j] > 0.0:
-                t_end = max(t_end, xp[3 + j] + abs(s[j]) / xp[j] + 2.0 * ta[j] + tz[j])
+                t_end = max(t_end, xp[3 + j] + _duration(models[j], abs(s[j]), xp[j], ta[j], tz[j]))
             else:
                 t_end = math.inf
     return t_end
 
 
-def _evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
+def _evaluate_swarm(x, qa, s, ta, tz, models, k, dt, horizon, refine_from,
                     out_p, out_peak, out_tpeak, out_speak):
     """Fill the cost integrals and the peak torques of a swarm.
 
     Args:
       x: (n, 6) decision vectors (v [rad/s], t0 [s]).
       qa: (3,) joint angles at A [rad].  s: (3,) signed paths [rad].
-      ta, tz: (n, 3) ramp constants per particle and joint [s].
+      ta, tz: (n, 3) shape constants per particle and joint [s].
+      models: (3,) int64 motion model ids (optimizer.profile).
       k: (8,) dynamics coefficients.
       dt: largest integration step [s].  horizon: latest time integrated [s].
       refine_from: (3,) refine sampled local maxima of |M_i| at or above this [N·m].
@@ -145,13 +208,13 @@ def _evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
         xp = x[ip]
         tap = ta[ip]
         tzp = tz[ip]
-        big_t = min(cycle_end(xp, s, tap, tzp), horizon)
+        big_t = min(cycle_end(xp, s, tap, tzp, models), horizon)
         n_int = 2 * max(1, int(math.ceil(big_t / (2.0 * dt))))
         h = big_t / n_int
         m = n_int + 1
         buf = np.empty((9, m))
         for j in range(3):
-            _fill(m, h, xp[3 + j], xp[j], tap[j], tzp[j], s[j], qa[j],
+            _fill(models[j], m, h, xp[3 + j], xp[j], tap[j], tzp[j], s[j], qa[j],
                   buf[3 * j], buf[3 * j + 1], buf[3 * j + 2])
         trig = np.empty((4, m))
         for i in range(m):
@@ -200,7 +263,7 @@ def _evaluate_swarm(x, qa, s, ta, tz, k, dt, horizon, refine_from,
                         continue
                     lo = max(0.0, (i - 1) * h)
                     hi = min(big_t, (i + 1) * h)
-                    val, tv = _golden_max(lo, hi, j, xp, qa, s, tap, tzp, k)
+                    val, tv = _golden_max(lo, hi, j, xp, qa, s, tap, tzp, k, models)
                     if val > pk:
                         pk = val
                         tpk = tv

@@ -20,7 +20,8 @@ import numpy as np
 
 from . import _kernel
 from .params import ArmParams, dynamics_coefficients
-from .profile import timing
+from .profile import (MODELS, SCURVE, TRAPEZOID, Timing, duration, model_ids, peak_jerk,
+                      timing, trajectory)
 
 __all__ = ["Problem", "Evaluation", "constraint_names", "penalty", "paper_h", "REFINE_MARGIN"]
 
@@ -35,9 +36,14 @@ REFINE_MARGIN = 0.02
 #: round-off alone.
 TORQUE_ROUNDOFF = 1e-9
 
+# Smallest t_a (and trapezoid t_z) a free shape is evaluated with [s]; below its bound the
+# shape is penalised anyway, this only keeps the motion defined.
+_SHAPE_FLOOR = 1e-6
 
-def constraint_names() -> tuple[str, ...]:
-    """Names of the 18 constraints σ_k(x) <= 0, in the order of Evaluation.sigma."""
+
+def constraint_names(shape_free: bool = False) -> tuple[str, ...]:
+    """Names of the constraints σ_k(x) <= 0, in the order of Evaluation.sigma: the paper's 18,
+    then, when the profile's shape is free, 15 more on t_a, t_z and the jerk."""
     names = []
     names += [f"v{i} >= 0" for i in (1, 2, 3)]
     names += [f"v{i} <= v_max" for i in (1, 2, 3)]
@@ -45,10 +51,18 @@ def constraint_names() -> tuple[str, ...]:
     names += [f"t{i} <= t_max" for i in (1, 2, 3)]
     names += [f"|M{i}| <= M_max" for i in (1, 2, 3)]
     names += [f"t_d{i} > 0" for i in (1, 2, 3)]
+    if shape_free:
+        names += [f"t_a{i} >= t_a,min" for i in (1, 2, 3)]
+        names += [f"t_a{i} <= t_a,max" for i in (1, 2, 3)]
+        names += [f"t_z{i} >= 0" for i in (1, 2, 3)]
+        names += [f"t_z{i} <= t_z,max" for i in (1, 2, 3)]
+        names += [f"jerk{i} <= j_max" for i in (1, 2, 3)]
     return tuple(names)
 
 
 CONSTRAINTS = constraint_names()
+#: The constraints of a problem whose profile shape is free (x of 12 dimensions).
+CONSTRAINTS_FREE = constraint_names(shape_free=True)
 
 
 def paper_h(n) -> np.ndarray:
@@ -78,10 +92,10 @@ class Evaluation:
     """The objective of a swarm of n cycles.
 
     Attributes:
-      x: (n, 6) the decision vectors evaluated [rad/s, s].
+      x: (n, d) the decision vectors evaluated (d = 6, or 12 with a free shape) [rad/s, s].
       f: (n,) Σ w_i·P_i [N²·m²·s].
       P: (n, 3) P_i = ∫_0^{t_k} M_i² dt [N²·m²·s].
-      sigma: (n, 18) constraint values σ_k(x), feasible where <= 0, named by CONSTRAINTS.
+      sigma: (n, m) constraint values σ_k(x), feasible where <= 0, named by ``names``.
       cycle_time: (n,) t_k(x) [s].
       peak_torque: (n, 3) max |M_i| over the cycle [N·m].
       peak_time: (n, 3) when that maximum occurs [s].
@@ -96,6 +110,7 @@ class Evaluation:
     peak_torque: np.ndarray
     peak_time: np.ndarray
     sampled_peak: np.ndarray
+    names: tuple[str, ...] = CONSTRAINTS
 
     @property
     def violation(self) -> np.ndarray:
@@ -109,16 +124,16 @@ class Evaluation:
 
     def violations(self, i: int = 0) -> dict[str, float]:
         """Violated constraints of particle i: name -> amount σ_k > 0."""
-        return {name: float(v) for name, v in zip(CONSTRAINTS, self.sigma[i]) if v > 0.0}
+        return {name: float(v) for name, v in zip(self.names, self.sigma[i]) if v > 0.0}
 
 
-def _vec3(name, value, positive=False, nonneg=False):
+def _vec3(name, value, positive=False, nonneg=False, allow_inf=False):
     a = np.asarray(value, dtype=float)
     if a.shape == ():
         a = np.full(3, float(a))
     if a.shape != (3,):
         raise ValueError(f"{name}: expected a scalar or 3 values, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
         raise ValueError(f"{name}: values must be finite")
     if positive and np.any(a <= 0):
         raise ValueError(f"{name}: values must be positive")
@@ -134,14 +149,20 @@ class Problem:
     Attributes:
       arm: the manipulator.
       q_start, q_end: (3,) joint angles at A and B [rad].
-      t_accel: (3,) t_a per joint [s], > 0.
-      t_const: (3,) t_z per joint [s], >= 0.
+      t_accel: (3,) t_a per joint [s] (> 0 for an S-curve joint; unused by other models).
+      t_const: (3,) t_z per joint [s] (>= 0; the acceleration time, > 0, of a trapezoid joint).
       v_max: (3,) velocity limits [rad/s].
       torque_limit: (3,) M_max per joint [N·m].
       cycle_cap: t^(k), the cycle-time cap [s].
       weights: (3,) w_i of eq. (15).
       dt: largest integration step [s].
       torque_reserve: fraction of each torque limit held back from the search, in [0, 1).
+      motion: the motion model of each joint (optimizer.profile.MODELS), or one for all.
+      shape_free: when True, each joint's t_a and t_z are decision variables too, and x is
+        (v1..3, t1..3, t_a1..3, t_z1..3); t_accel and t_const are then only a starting shape.
+      t_accel_min, t_accel_max: (3,) bounds of a free t_a [s] (the minimum is a jerk bound).
+      t_const_max: (3,) upper bound of a free t_z [s].
+      max_jerk: (3,) jerk limit of a free shape [rad/s³] (inf: none).
     """
 
     arm: ArmParams
@@ -155,20 +176,43 @@ class Problem:
     weights: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.1, 0.6, 0.3]))
     dt: float = 0.005
     torque_reserve: float = 0.0
+    motion: tuple[str, str, str] | str = ("scurve", "scurve", "scurve")
+    shape_free: bool = False
+    t_accel_min: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 0.02))
+    t_accel_max: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 0.5))
+    t_const_max: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 1.0))
+    max_jerk: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, np.inf))
 
     def __post_init__(self) -> None:
         fields = {
             "q_start": _vec3("q_start", self.q_start),
             "q_end": _vec3("q_end", self.q_end),
-            "t_accel": _vec3("t_accel", self.t_accel, positive=True),
+            "t_accel": _vec3("t_accel", self.t_accel, nonneg=True),
             "t_const": _vec3("t_const", self.t_const, nonneg=True),
             "v_max": _vec3("v_max", self.v_max, positive=True),
             "torque_limit": _vec3("torque_limit", self.torque_limit, positive=True),
             "weights": _vec3("weights", self.weights, nonneg=True),
+            "t_accel_min": _vec3("t_accel_min", self.t_accel_min, positive=True),
+            "t_accel_max": _vec3("t_accel_max", self.t_accel_max, positive=True),
+            "t_const_max": _vec3("t_const_max", self.t_const_max, positive=True),
+            "max_jerk": _vec3("max_jerk", self.max_jerk, positive=True, allow_inf=True),
         }
         for name, arr in fields.items():
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        models = model_ids(self.motion)
+        models.setflags(write=False)
+        object.__setattr__(self, "motion", tuple(MODELS[m] for m in models))
+        object.__setattr__(self, "_models", models)
+        object.__setattr__(self, "shape_free", bool(self.shape_free))
+        for j, m in enumerate(models):
+            if m == SCURVE and self.t_accel[j] <= 0:
+                raise ValueError(f"t_accel: joint {j + 1} is an S-curve, whose t_a must be > 0")
+            if m == TRAPEZOID and self.t_const[j] <= 0:
+                raise ValueError(f"t_const: joint {j + 1} is a trapezoid, whose acceleration "
+                                 "time t_z must be > 0")
+        if np.any(self.t_accel_min > self.t_accel_max):
+            raise ValueError("t_accel_min: must not exceed t_accel_max")
         if not (math.isfinite(self.cycle_cap) and self.cycle_cap > 0):
             raise ValueError("cycle_cap: must be a positive number of seconds")
         if not (math.isfinite(self.dt) and 0 < self.dt <= self.cycle_cap):
@@ -178,6 +222,21 @@ class Problem:
         object.__setattr__(self, "_k", dynamics_coefficients(self.arm))
 
     # -- derived quantities -------------------------------------------------------------------
+    @property
+    def dim(self) -> int:
+        """Length of a decision vector: 6, or 12 when the shape is free."""
+        return 12 if self.shape_free else 6
+
+    @property
+    def models(self) -> np.ndarray:
+        """(3,) motion model ids (optimizer.profile)."""
+        return self._models
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        """Names of the constraints, in the order of Evaluation.sigma."""
+        return CONSTRAINTS_FREE if self.shape_free else CONSTRAINTS
+
     @property
     def path(self) -> np.ndarray:
         """(3,) signed joint paths s_i = φ_i(B) − φ_i(A) [rad], eq. (4)."""
@@ -198,24 +257,48 @@ class Problem:
         """(8,) lumped dynamics constants of the arm."""
         return self._k
 
+    def shape_of(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """t_a and t_z of decision vectors: (n, 3) each [s]."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        if self.shape_free:
+            return x[:, 6:9], x[:, 9:12]
+        n = x.shape[0]
+        return np.broadcast_to(self.t_accel, (n, 3)), np.broadcast_to(self.t_const, (n, 3))
+
     def v_min(self) -> np.ndarray:
-        """(3,) slowest nominal velocities that still let each joint finish within the cap
-        when it starts at 0 [rad/s]."""
-        room = self.cycle_cap - 2.0 * self.t_accel - self.t_const
-        return np.where(room > 0, np.abs(self.path) / np.maximum(room, 1e-300), np.inf)
+        """(3,) slowest peak velocities that still let each joint finish within the cap when it
+        starts at 0, with the shortest shape allowed [rad/s]."""
+        ta = self.t_accel_min if self.shape_free else self.t_accel
+        tz = np.zeros(3) if self.shape_free else self.t_const
+        out = np.empty(3)
+        for j in range(3):
+            # duration(s, v) = c·|s|/v + fixed: solve duration = cap for v
+            unit = duration(int(self._models[j]), 1.0, 1.0, 0.0, 0.0)  # c, the time per rad/(rad/s)
+            fixed = duration(int(self._models[j]), 0.0, 1.0, ta[j], tz[j])
+            room = self.cycle_cap - fixed
+            out[j] = unit * abs(self.path[j]) / room if room > 0 else np.inf
+        return out
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(6,) lower and upper bounds of a search box that contains every feasible x."""
+        """(d,) lower and upper bounds of a search box that contains every feasible x."""
         lo = np.concatenate([np.minimum(self.v_min(), self.v_max), np.zeros(3)])
         hi = np.concatenate([self.v_max, np.full(3, self.cycle_cap)])
+        if self.shape_free:
+            lo = np.concatenate([lo, self.t_accel_min, np.zeros(3)])
+            hi = np.concatenate([hi, self.t_accel_max, self.t_const_max])
         return lo, hi
+
+    def timing(self, x) -> Timing:
+        """Timing (eqs. (5), (11)) of decision vectors x of shape (..., d)."""
+        return timing(x, self.path, self.t_accel, self.t_const, self.cycle_cap, self._models)
 
     # -- evaluation ---------------------------------------------------------------------------
     def evaluate(self, x, refine: str = "near-limit") -> Evaluation:
         """Evaluate a swarm.
 
         Args:
-          x: (n, 6) or (6,) decision vectors (v1, v2, v3 [rad/s], t1, t2, t3 [s]).
+          x: (n, d) or (d,) decision vectors (v1, v2, v3 [rad/s], t1, t2, t3 [s], and with a
+            free shape t_a1..3, t_z1..3 [s]).
           refine: "near-limit" refines the torque peaks of joints whose sampled peak comes
             within REFINE_MARGIN of the limit (enough for exact feasibility, and fast);
             "all" refines every sampled local maximum, so every reported peak is exact.
@@ -223,10 +306,11 @@ class Problem:
           The Evaluation, with a leading axis of n (1 for a single x).
         """
         x = np.asarray(x, dtype=float)
+        d = self.dim
         if x.ndim == 1:
             x = x[None, :]
-        if x.ndim != 2 or x.shape[1] != 6:
-            raise ValueError(f"x: expected shape (n, 6) or (6,), got {x.shape}")
+        if x.ndim != 2 or x.shape[1] != d:
+            raise ValueError(f"x: expected shape (n, {d}) or ({d},), got {x.shape}")
         if not np.all(np.isfinite(x)):
             raise ValueError("x: values must be finite")
         n = x.shape[0]
@@ -238,43 +322,60 @@ class Problem:
             refine_from = np.zeros(3)
         else:
             raise ValueError(f"refine: expected 'near-limit' or 'all', got {refine!r}")
-        ta = np.broadcast_to(self.t_accel, (n, 3))
-        tz = np.broadcast_to(self.t_const, (n, 3))
+        ta, tz = self.shape_of(x)
+        if self.shape_free:
+            # a free shape outside its bounds is penalised below; the motion itself needs
+            # t_a > 0 and t_z >= 0 (> 0 for a trapezoid) to be defined
+            ta = np.maximum(ta, _SHAPE_FLOOR)
+            tz = np.maximum(tz, np.where(self._models == TRAPEZOID, _SHAPE_FLOOR, 0.0))
+            x_eval = np.concatenate([x[:, :6], ta, tz], axis=1)
+        else:
+            x_eval = x
         p = np.empty((n, 3))
         peak = np.empty((n, 3))
         tpeak = np.empty((n, 3))
         speak = np.empty((n, 3))
         _kernel.evaluate_swarm(
-            x, self.q_start, self.path, np.ascontiguousarray(ta), np.ascontiguousarray(tz),
-            self._k, float(self.dt), float(self.horizon), refine_from, p, peak, tpeak, speak,
+            np.ascontiguousarray(x_eval[:, :6]), self.q_start, self.path, np.ascontiguousarray(ta),
+            np.ascontiguousarray(tz), self._models, self._k, float(self.dt), float(self.horizon),
+            refine_from, p, peak, tpeak, speak,
         )
-        tm = timing(x, self.path, self.t_accel, self.t_const, self.cycle_cap)
-        v, t0 = x[:, :3], x[:, 3:]
-        sigma = np.concatenate(
-            [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise], axis=1
-        )
-        # A joint with no path to travel has no cruise to keep positive.
-        sigma[:, 15:18] = np.where(self.path == 0.0, 0.0, sigma[:, 15:18])
+        tm = self.timing(x_eval)
+        v, t0 = x[:, :3], x[:, 3:6]
+        sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]
+        # A joint with no path, or a model with no cruise, has no cruise to keep positive.
+        no_cruise = (self.path == 0.0) | ~np.isin(self._models, (SCURVE, TRAPEZOID))
+        sigma[5] = np.where(no_cruise, 0.0, sigma[5])
+        if self.shape_free:
+            ta_x, tz_x = x[:, 6:9], x[:, 9:12]
+            jerk = np.empty((n, 3))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                for j in range(3):
+                    jerk[:, j] = peak_jerk(int(self._models[j]), abs(self.path[j]), tm.v[:, j],
+                                           ta[:, j], tz[:, j])
+                over = np.where(np.isinf(self.max_jerk), 0.0, jerk - self.max_jerk)
+            over = np.where(self.path == 0.0, 0.0, np.nan_to_num(over, nan=0.0, posinf=np.inf))
+            sigma += [self.t_accel_min - ta_x, ta_x - self.t_accel_max, -tz_x,
+                      tz_x - self.t_const_max, over]
         return Evaluation(
             x=x,
             # elementwise, so that a particle's f does not depend on the batch it is in
             f=p[:, 0] * self.weights[0] + p[:, 1] * self.weights[1] + p[:, 2] * self.weights[2],
             P=p,
-            sigma=sigma,
+            sigma=np.concatenate(sigma, axis=1),
             cycle_time=tm.cycle_time,
             peak_torque=peak,
             peak_time=tpeak,
             sampled_peak=speak,
+            names=self.constraint_names,
         )
 
     def trajectory(self, x, t):
         """Planned joint trajectories of cycles at given times.
 
         Args:
-          x: (6,) or (n, 6) decision vectors.  t: (n_times,) times [s].
+          x: (d,) or (n, d) decision vectors.  t: (n_times,) times [s].
         Returns:
           q, qd, qdd: (n_times, 3) or (n, n_times, 3) [rad, rad/s, rad/s²].
         """
-        from .profile import scurve
-
-        return scurve(t, x, self.q_start, self.path, self.t_accel, self.t_const)
+        return trajectory(t, x, self.q_start, self.path, self.t_accel, self.t_const, self._models)

@@ -40,10 +40,15 @@ def load_scenario(path: str | None) -> Scenario:
     return scenario.load(path, arm_from_mjcf=arm_from_mjcf)
 
 
-def parse_x(text: str, option: str = "--x") -> np.ndarray:
+#: How a decision vector is written on the command line, by its length.
+X_FORMS = {6: "v1,v2,v3,t1,t2,t3", 12: "v1,v2,v3,t1,t2,t3,ta1,ta2,ta3,tz1,tz2,tz3"}
+
+
+def parse_x(text: str, option: str = "--x", dim: int = 6) -> np.ndarray:
+    """A decision vector of ``dim`` numbers from comma-separated text."""
     parts = text.split(",")
-    if len(parts) != 6:
-        raise UsageError(f"{option}: expected 6 comma-separated numbers v1,v2,v3,t1,t2,t3, got {len(parts)}")
+    if len(parts) != dim:
+        raise UsageError(f"{option}: expected {dim} comma-separated numbers {X_FORMS[dim]}, got {len(parts)}")
     try:
         x = np.array([float(p) for p in parts])
     except ValueError:
@@ -76,11 +81,9 @@ def _finite(v):
 # -- evaluate ---------------------------------------------------------------------------------
 def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
     """Everything `workcycle evaluate` reports about one decision vector."""
-    from optimizer.profile import timing
-
     pr = sc.problem
     ev = pr.evaluate(x, refine="all")
-    tm = timing(x[None, :], pr.path, pr.t_accel, pr.t_const, pr.cycle_cap)
+    tm = pr.timing(x[None, :])
     return {
         "x": x,
         "f": float(ev.f[0]),
@@ -123,7 +126,7 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
 
 def cmd_evaluate(args) -> int:
     sc = load_scenario(args.scenario)
-    x = parse_x(args.x)
+    x = parse_x(args.x, dim=sc.problem.dim)
     r = evaluation_report(sc, x)
     print(dumps(r) if args.json else format_evaluation(sc, r))
     return EXIT_OK
@@ -275,7 +278,7 @@ def _amount(option: str, positive: bool = False, hi: float | None = None):
     return parse
 
 
-def read_result_x(path: str) -> np.ndarray:
+def read_result_x(path: str, dim: int = 6) -> np.ndarray:
     """x from a JSON file with a key "x" (``workcycle optimize --json``, a run's result.json)."""
     p = Path(path)
     try:
@@ -293,9 +296,9 @@ def read_result_x(path: str) -> np.ndarray:
     if not isinstance(data, dict) or "x" not in data:
         raise UsageError(f"--result: {str(p)!r} has no key \"x\"")
     x = data["x"]
-    if (not isinstance(x, list) or len(x) != 6
+    if (not isinstance(x, list) or len(x) != dim
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x)):
-        raise UsageError(f"--result: x in {str(p)!r} must be a list of 6 finite numbers, got {x!r}")
+        raise UsageError(f"--result: x in {str(p)!r} must be a list of {dim} finite numbers, got {x!r}")
     return np.array(x, dtype=float)
 
 
@@ -303,7 +306,7 @@ def cmd_regress(args) -> int:
     from sim.regress import PAPER_X, format_regression, regress
 
     sc = load_scenario(args.scenario)
-    x = parse_x(args.x) if args.x is not None else PAPER_X
+    x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else PAPER_X
     try:
         r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
                     mass_tolerance=args.mass_tolerance)
@@ -318,7 +321,8 @@ def cmd_validate(args) -> int:
                             validate)
 
     sc = load_scenario(args.scenario)
-    x = parse_x(args.x) if args.x is not None else read_result_x(args.result)
+    x = (parse_x(args.x, dim=sc.problem.dim) if args.x is not None
+         else read_result_x(args.result, sc.problem.dim))
     ranges = PerturbationRanges(payload=args.perturb_payload, damping=args.perturb_damping,
                                 friction=args.perturb_friction, armature=args.perturb_armature)
     try:

@@ -54,7 +54,8 @@ Search convergence (on ``iteration``, Scalars):
 * ``search/spread``: the swarm's spread, as a fraction of the search box.
 * ``search/best_feasible``: 1 if the best point is feasible, else 0.
 * ``search/evaluations``: objective evaluations so far.
-* ``search/best_x/{v1,v2,v3}`` [rad/s], ``search/best_x/{t1,t2,t3}`` [s]: the best point.
+* ``search/best_x/{v1,v2,v3}`` [rad/s], ``search/best_x/{t1,t2,t3}`` [s]: the best point
+  (and ``search/best_x/{ta1..ta3,tz1..tz3}`` [s] when the profile's shape is free).
 * ``search/phase``: TextLog, one entry at each iteration where the phase changes.
 
 Candidates:
@@ -91,7 +92,7 @@ APPLICATION_ID = "workcycle"
 ARM_FRAME_PERIOD = 0.010
 
 JOINTS = ("j1", "j2", "j3")
-_X_NAMES = ("v1", "v2", "v3", "t1", "t2", "t3")
+_X_NAMES = ("v1", "v2", "v3", "t1", "t2", "t3", "ta1", "ta2", "ta3", "tz1", "tz2", "tz3")
 
 # Colours (RGB): one per joint, and one per kind of torque.
 _JOINT_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44))
@@ -165,8 +166,8 @@ def _check_candidates(candidates) -> list[dict]:
         if missing:
             raise ValueError(f"candidates[{k}]: missing key {missing[0]!r}")
         x = np.asarray(c["x"], dtype=float)
-        if x.shape != (6,):
-            raise ValueError(f"candidates[{k}].x: expected 6 numbers, got shape {x.shape}")
+        if x.shape not in ((6,), (12,)):
+            raise ValueError(f"candidates[{k}].x: expected 6 or 12 numbers, got shape {x.shape}")
         out.append({**c, "x": x})
     return out
 
@@ -332,7 +333,7 @@ def _candidates_markdown(cands: list[dict], shown_x: np.ndarray) -> str:
         star = " ★" if np.array_equal(x, shown_x) else ""
         reasons = "; ".join(str(r) for r in c["reasons"]).replace("|", "\\|") or "–"
         lines.append(
-            f"| {c['index']}{star} | {', '.join(f'{v:.5g}' for v in x[:3])} | {', '.join(f'{v:.4g}' for v in x[3:])} "
+            f"| {c['index']}{star} | {', '.join(f'{v:.5g}' for v in x[:3])} | {', '.join(f'{v:.4g}' for v in x[3:6])} "
             f"| {_fmt(c['f'], '.2f')} | {_fmt(c['cycle_time'], '.4f')} "
             f"| {'feasible' if c['feasible'] else 'infeasible'} | {'passed' if c['passed'] else 'FAILED'} | {reasons} |")
     return "\n".join(lines) + "\n"
@@ -365,7 +366,7 @@ def _summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
         "",
         scenario.description,
         "",
-        f"- x: v = ({', '.join(f'{v:.5g}' for v in x[:3])}) rad/s, t = ({', '.join(f'{v:.4g}' for v in x[3:])}) s",
+        f"- x: v = ({', '.join(f'{v:.5g}' for v in x[:3])}) rad/s, t = ({', '.join(f'{v:.4g}' for v in x[3:6])}) s" + (f", t_a = ({', '.join(f'{v:.4g}' for v in x[6:9])}) s, t_z = ({', '.join(f'{v:.4g}' for v in x[9:12])}) s" if len(x) == 12 else ""),
         f"- cycle time t_k = {replay.cycle_time:.4f} s; replayed {len(replay.time) - 1} steps of "
         f"{getattr(replay, 'timestep', float(replay.time[1] - replay.time[0])) * 1e3:g} ms",
         "- peak applied torque / limit [N·m]: "

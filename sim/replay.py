@@ -65,7 +65,6 @@ import numpy as np
 
 from optimizer.dynamics import inverse_dynamics
 from optimizer.kinematics import end_effector
-from optimizer.profile import timing
 from optimizer.scenario import Scenario, ValidationSettings
 
 from .model import EE_SITE, Plant, mujoco_inverse
@@ -217,14 +216,15 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
       t: (n,) times j·timestep [s], from 0 to the first step at or after t_k + settle_time.
       end_index: the first j with t[j] >= t_k.
     Raises:
-      ValueError: x is not 6 finite numbers, or its cycle never ends or lasts beyond the replay
+      ValueError: x is not problem.dim finite numbers, or its cycle never ends or lasts beyond the replay
         horizon (twice the cycle-time cap).
     """
     pr = scenario.problem
     x = np.asarray(x, dtype=float)
-    if x.shape != (6,) or not np.all(np.isfinite(x)):
-        raise ValueError(f"x: expected 6 finite numbers v1, v2, v3, t1, t2, t3, got {x.tolist()}")
-    tk = float(timing(x[None, :], pr.path, pr.t_accel, pr.t_const, pr.cycle_cap).cycle_time[0])
+    if x.shape != (pr.dim,) or not np.all(np.isfinite(x)):
+        names = "v1, v2, v3, t1, t2, t3" + (", ta1, ta2, ta3, tz1, tz2, tz3" if pr.dim == 12 else "")
+        raise ValueError(f"x: expected {pr.dim} finite numbers {names}, got {x.tolist()}")
+    tk = float(pr.timing(x[None, :]).cycle_time[0])
     if not math.isfinite(tk):
         raise ValueError("x: every joint that moves needs a positive velocity")
     end = tk + scenario.validation.settle_time
@@ -319,7 +319,7 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
     arrays = dict(time=t, q_plan=q_plan, qd_plan=qd_plan, qdd_plan=qdd_plan, q_sim=q_sim, qd_sim=qd_sim,
                   tau_ff=tau_ff, ff_time=t_ff, tau_cmd=tau_cmd, tau_applied=tau_applied, tau_required=tau_required,
                   ee_plan=end_effector(q_plan, pr.arm), ee_sim=ee_sim, torque_limit=limit, x=x)
-    return Replay(cycle_time=float(timing(x[None], pr.path, pr.t_accel, pr.t_const, pr.cycle_cap).cycle_time[0]),
+    return Replay(cycle_time=float(pr.timing(x[None]).cycle_time[0]),
                   end_index=end_index, timestep=dt, open_loop=open_loop, plant=plant,
                   warnings=warnings, warning_messages=tuple(messages), contacts=contacts, finite=finite,
                   **{k: _readonly(v) for k, v in arrays.items()})
