@@ -265,11 +265,22 @@ class Problem:
         n = x.shape[0]
         return np.broadcast_to(self.t_accel, (n, 3)), np.broadcast_to(self.t_const, (n, 3))
 
+    def _shortest_shape(self):
+        if self.shape_free:
+            return self.t_accel_min, np.zeros(3)
+        return self.t_accel, self.t_const
+
+    def fastest_motion(self) -> np.ndarray:
+        """(3,) each joint's shortest motion: at its velocity limit, with the shortest shape
+        allowed [s] (0 for a joint that does not move)."""
+        ta, tz = self._shortest_shape()
+        return np.array([duration(int(m), abs(s), v, a, z) if s != 0 else 0.0
+                         for m, s, v, a, z in zip(self._models, self.path, self.v_max, ta, tz)])
+
     def v_min(self) -> np.ndarray:
         """(3,) slowest peak velocities that still let each joint finish within the cap when it
         starts at 0, with the shortest shape allowed [rad/s]."""
-        ta = self.t_accel_min if self.shape_free else self.t_accel
-        tz = np.zeros(3) if self.shape_free else self.t_const
+        ta, tz = self._shortest_shape()
         out = np.empty(3)
         for j in range(3):
             # duration(s, v) = c·|s|/v + fixed: solve duration = cap for v

@@ -18,6 +18,7 @@ import numpy as np
 from .kinematics import UnreachableError, inverse_kinematics
 from .objective import Problem
 from .params import ArmParams
+from .profile import MODELS
 
 __all__ = ["ScenarioError", "Scenario", "SearchSettings", "ValidationSettings", "load", "loads",
            "FIELDS", "DEFAULT_SCENARIO", "to_toml"]
@@ -41,6 +42,7 @@ class Field:
     lo_open: bool = False
     hi_open: bool = False
     choices: tuple[str, ...] = ()
+    allow_inf: bool = False
 
 
 _PAPER = ArmParams()
@@ -70,8 +72,18 @@ FIELDS: dict[str, dict[str, Field]] = {
         "end": Field("point", {"joints": [1.004, 0.507, 1.676]}, "rad or m", "point B, as start"),
     },
     "motion": {
-        "t_accel": Field("vec3", 0.05, "s", "jerk time t_a per joint", lo=0, lo_open=True),
-        "t_const": Field("vec3", 0.1, "s", "constant-acceleration time t_z per joint", lo=0),
+        "model": Field("models", "scurve", doc="motion model, one for all joints or one per joint: "
+                       + ", ".join(MODELS), choices=MODELS),
+        "t_accel": Field("vec3", 0.05, "s", "jerk time t_a per joint (S-curve)", lo=0, lo_open=True),
+        "t_const": Field("vec3", 0.1, "s", "constant-acceleration time t_z per joint (S-curve; "
+                         "the acceleration time of a trapezoid)", lo=0),
+        "shape": Field("str", "fixed", doc="'fixed': t_a, t_z as given; 'free': t_a, t_z of each "
+                       "joint are decision variables too (x of 12)", choices=("fixed", "free")),
+        "t_accel_min": Field("vec3", 0.02, "s", "smallest free t_a (a jerk bound)", lo=0, lo_open=True),
+        "t_accel_max": Field("vec3", 0.5, "s", "largest free t_a", lo=0, lo_open=True),
+        "t_const_max": Field("vec3", 1.0, "s", "largest free t_z", lo=0, lo_open=True),
+        "max_jerk": Field("vec3", math.inf, "rad/s³", "jerk limit of a free shape (inf: none)",
+                          lo=0, lo_open=True, allow_inf=True),
     },
     "limits": {
         "velocity": Field("vec3", 1.15, "rad/s", "v_max per joint", lo=0, lo_open=True),
@@ -178,7 +190,7 @@ def _number(where: str, value, f: Field, integer=False) -> float:
         raise ScenarioError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
     if integer and not isinstance(value, int):
         raise ScenarioError(f"{where}: expected an integer, got {value!r}")
-    if not math.isfinite(value):
+    if math.isnan(value) or (not f.allow_inf and not math.isfinite(value)):
         raise ScenarioError(f"{where}: must be finite, got {value!r}")
     if f.lo is not None and (value < f.lo or (f.lo_open and value == f.lo)):
         op = ">" if f.lo_open else ">="
@@ -243,6 +255,14 @@ def _check(where: str, value, f: Field):
         return [_numbers(f"{where}[{i}]", row, f, 3) for i, row in enumerate(value)]
     if f.kind == "point":
         return _point(where, value)
+    if f.kind == "models":
+        names = [value] * 3 if isinstance(value, str) else value
+        if not isinstance(names, list) or len(names) != 3 or not all(isinstance(n, str) for n in names):
+            raise ScenarioError(f"{where}: expected a model name or a list of 3, got {value!r}")
+        for n in names:
+            if n not in f.choices:
+                raise ScenarioError(f"{where}: must be one of {', '.join(f.choices)}, got {n!r}")
+        return list(names)
     raise AssertionError(f.kind)
 
 
@@ -339,12 +359,21 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
         raise ScenarioError("objective.dt: must not exceed limits.cycle_time")
     if sum(obj["weights"]) <= 0:
         raise ScenarioError("objective.weights: at least one weight must be positive")
+    if any(a > b for a, b in zip(mot["t_accel_min"], mot["t_accel_max"])):
+        raise ScenarioError("motion.t_accel_min: must not exceed motion.t_accel_max")
+    for j, m in enumerate(mot["model"]):
+        if m == "trapezoid" and mot["t_const"][j] <= 0 and mot["shape"] == "fixed":
+            raise ScenarioError(f"motion.t_const: joint {j + 1} is a trapezoid, whose acceleration "
+                                "time must be > 0")
     problem = Problem(
         arm=arm, q_start=q_a, q_end=q_b, t_accel=mot["t_accel"], t_const=mot["t_const"],
         v_max=lim["velocity"], torque_limit=lim["torque"], cycle_cap=lim["cycle_time"],
         weights=obj["weights"], dt=obj["dt"], torque_reserve=lim["torque_reserve"],
+        motion=tuple(mot["model"]), shape_free=mot["shape"] == "free",
+        t_accel_min=mot["t_accel_min"], t_accel_max=mot["t_accel_max"],
+        t_const_max=mot["t_const_max"], max_jerk=mot["max_jerk"],
     )
-    fastest = np.abs(problem.path) / problem.v_max + 2 * problem.t_accel + problem.t_const
+    fastest = problem.fastest_motion()
     slow = np.flatnonzero((problem.path != 0) & (fastest > problem.cycle_cap))
     if slow.size:
         i = int(slow[0])

@@ -9,22 +9,80 @@ import numpy as np
 from .objective import Problem
 from .pso import DefaultSettings, PaperSettings, PSOResult, default_pso, paper_pso
 
-__all__ = ["optimize", "violation_scale", "ALGORITHMS"]
+__all__ = ["optimize", "violation_scale", "slack_map", "synchronised_seeds", "search_box",
+           "ALGORITHMS"]
 
 ALGORITHMS = ("default", "paper")
 
 
 def violation_scale(problem: Problem) -> np.ndarray:
-    """(18,) units that make the constraint values comparable: v_max for velocities, the cycle
-    cap for times and M_max for torques."""
+    """(m,) units that make the constraint values comparable: v_max for velocities, the cycle
+    cap for times, M_max for torques, and for a free shape the bounds of t_a, t_z and the jerk
+    limit (1 rad/s³ where there is none)."""
     cap = np.full(3, problem.cycle_cap)
-    return np.concatenate([problem.v_max, problem.v_max, cap, cap, problem.torque_limit, cap])
+    out = [problem.v_max, problem.v_max, cap, cap, problem.torque_limit, cap]
+    if problem.shape_free:
+        jerk = np.where(np.isinf(problem.max_jerk), 1.0, problem.max_jerk)
+        out += [problem.t_accel_max, problem.t_accel_max, problem.t_const_max, problem.t_const_max, jerk]
+    return np.concatenate(out)
+
+
+def search_box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the default search's coordinates z = (v, u, [t_a, t_z]), u in [0, 1]."""
+    lo, hi = problem.bounds()
+    lo, hi = lo.copy(), hi.copy()
+    lo[3:6], hi[3:6] = 0.0, 1.0
+    return lo, hi
+
+
+def slack_map(problem: Problem):
+    """The map z = (v, u, [t_a, t_z]) -> x with t_i = u_i·max(t_max,i, 0), for (n, d) arrays.
+
+    t_max,i = t^(k) − duration_i (eq. 11), so every z in the search box keeps the velocity,
+    start-time and cycle-time constraints: the swarm only has to deal with the torque limits,
+    t_d > 0 and (free shape) the jerk.
+    """
+
+    def to_x(z):
+        z = np.asarray(z, dtype=float)
+        zero_t = z.copy()
+        zero_t[:, 3:6] = 0.0
+        slack = np.maximum(problem.timing(zero_t).t_max, 0.0)
+        x = z.copy()
+        x[:, 3:6] = z[:, 3:6] * slack
+        return x
+
+    return to_x
+
+
+def synchronised_seeds(problem: Problem, n: int) -> np.ndarray:
+    """(n, d) points z of synchronised motions: every joint starts at 0 and ends at T, for n
+    cycle times T spread between the shortest the velocity limits allow and the cap, with the
+    problem's nominal shape (clipped into its bounds when the shape is free)."""
+    lo, hi = search_box(problem)
+    ta, tz = problem.t_accel, problem.t_const
+    if problem.shape_free:
+        ta, tz = np.clip(ta, lo[6:9], hi[6:9]), np.clip(tz, lo[9:12], hi[9:12])
+    t_min = float(np.max(problem.fastest_motion()))
+    ts = np.linspace(t_min, problem.cycle_cap, n + 2)[1:-1]
+    # duration = c·|s|/v + fixed, so v = c·|s| / (T − fixed)
+    from .profile import duration
+
+    z = np.zeros((n, problem.dim))
+    for j, m in enumerate(problem.models):
+        c = duration(int(m), 1.0, 1.0, 0.0, 0.0)
+        fixed = duration(int(m), 0.0, 1.0, ta[j], tz[j])
+        z[:, j] = c * abs(problem.path[j]) / np.maximum(ts - fixed, 1e-9)
+    z[:, :3] = np.clip(z[:, :3], lo[:3], hi[:3])
+    if problem.shape_free:
+        z[:, 6:9], z[:, 9:12] = ta, tz
+    return z
 
 
 def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "default",
              particles: int | None = None, iterations: int | None = None,
              max_evaluations: int | None = None, search=None, callback=None) -> PSOResult:
-    """Search the decision vector x = (v1, v2, v3, t1, t2, t3) of a work cycle.
+    """Search the decision vector x = (v1, v2, v3, t1, t2, t3[, t_a1..3, t_z1..3]) of a cycle.
 
     Args:
       problem: the cycle.
@@ -38,76 +96,44 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
     """
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm: expected one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
-    lo, hi = problem.bounds()
-
-    def evaluate(x):
-        ev = problem.evaluate(x)
-        return ev.f, ev.sigma
+    over = {k: v for k, v in dict(particles=particles, iterations=iterations,
+                                  max_evaluations=max_evaluations).items() if v is not None}
 
     if algorithm == "paper":
-        s = PaperSettings()
-        if search is not None:
-            s = PaperSettings(particles=search.particles, iterations=search.iterations,
-                              max_evaluations=search.max_evaluations, chi=search.chi,
-                              inertia=search.inertia, c1=search.c1, c2=search.c2,
-                              step=(search.step_velocity,) * 3 + (search.step_time,) * 3,
-                              topology=search.topology, alpha=search.alpha)
-        else:
-            s = dataclasses.replace(s, step=(0.1, 0.1, 0.1, 0.5, 0.5, 0.5))
-        over = {k: v for k, v in dict(particles=particles, iterations=iterations,
-                                      max_evaluations=max_evaluations).items() if v is not None}
-        return paper_pso(evaluate, lo, hi, rng, dataclasses.replace(s, **over), callback=callback)
-    # The default search works in (v, u) with t_i = u_i·max(t_max,i(v), 0), u in [0, 1]: every
-    # point of that box keeps the velocity, start-time and cycle-time constraints, so the swarm
-    # only has to deal with the torque limits and t_d > 0.
-    to_x = slack_map(problem)
+        lo, hi = problem.bounds()
 
-    def evaluate_u(z):
+        def evaluate(x):
+            ev = problem.evaluate(x)
+            return ev.f, ev.sigma
+
+        sv, st = (0.1, 0.5) if search is None else (search.step_velocity, search.step_time)
+        step = (sv,) * 3 + (st,) * 3 + tuple((hi[6:] - lo[6:]) / 10.0)
+        s = PaperSettings(step=step)
+        if search is not None:
+            s = dataclasses.replace(s, particles=search.particles, iterations=search.iterations,
+                                    max_evaluations=search.max_evaluations, chi=search.chi,
+                                    inertia=search.inertia, c1=search.c1, c2=search.c2,
+                                    topology=search.topology, alpha=search.alpha)
+        return paper_pso(evaluate, lo, hi, rng, dataclasses.replace(s, **over), callback=callback)
+
+    # The default search works in z = (v, u, [shape]) coordinates, see slack_map.
+    to_x = slack_map(problem)
+    lo, hi = search_box(problem)
+
+    def evaluate_z(z):
         ev = problem.evaluate(to_x(z))
         return ev.f, ev.sigma
 
-    lo = np.concatenate([lo[:3], np.zeros(3)])
-    hi = np.concatenate([hi[:3], np.ones(3)])
-    evaluate = evaluate_u
     s = DefaultSettings(violation_scale=tuple(violation_scale(problem)))
     if search is not None and search.max_evaluations is not None:
         s = dataclasses.replace(s, max_evaluations=min(search.max_evaluations, s.max_evaluations))
-    over = {k: v for k, v in dict(particles=particles, iterations=iterations,
-                                  max_evaluations=max_evaluations).items() if v is not None}
 
     def in_x(h):
         return dataclasses.replace(h, best_x=to_x(h.best_x[None, :])[0])
 
     cb = None if callback is None else (lambda h: callback(in_x(h)))
-    r = default_pso(evaluate, lo, hi, rng, dataclasses.replace(s, **over),
+    r = default_pso(evaluate_z, lo, hi, rng, dataclasses.replace(s, **over),
                     init=synchronised_seeds(problem, 10), callback=cb)
     xs = to_x(np.array([h.best_x for h in r.history]))
     hist = tuple(dataclasses.replace(h, best_x=xh) for h, xh in zip(r.history, xs))
     return dataclasses.replace(r, x=to_x(r.x[None, :])[0], history=hist)
-
-
-def synchronised_seeds(problem: Problem, n: int) -> np.ndarray:
-    """(n, 6) points (v, u) of synchronised motions: every joint starts at 0 and ends at T, for
-    n cycle times T spread between the shortest the velocity limits allow and the cap."""
-    t1 = 2.0 * problem.t_accel + problem.t_const
-    s = np.abs(problem.path)
-    t_min = float(np.max(np.where(s > 0, s / problem.v_max + t1, 0.0)))
-    ts = np.linspace(t_min, problem.cycle_cap, n + 2)[1:-1]
-    v = np.where(s > 0, s / np.maximum(ts[:, None] - t1, 1e-9), problem.v_max)
-    lo, hi = problem.bounds()
-    v = np.clip(v, lo[:3], hi[:3])
-    return np.concatenate([v, np.zeros((n, 3))], axis=1)
-
-
-def slack_map(problem: Problem):
-    """The map (v, u) -> x with t_i = u_i·max(t_max,i(v), 0), for (n, 6) arrays."""
-    from .profile import timing
-
-    def to_x(z):
-        z = np.asarray(z, dtype=float)
-        tm = timing(np.concatenate([z[:, :3], np.zeros_like(z[:, 3:])], axis=1), problem.path,
-                    problem.t_accel, problem.t_const, problem.cycle_cap)
-        slack = np.maximum(tm.t_max, 0.0)
-        return np.concatenate([z[:, :3], z[:, 3:] * slack], axis=1)
-
-    return to_x

@@ -225,7 +225,7 @@ def format_optimization(sc: Scenario, rep: dict) -> str:
     lines = [
         f"scenario {sc.name}, algorithm {rep['algorithm']}, seed {rep['seed']}: "
         f"{rep['evaluations']} evaluations in {rep['elapsed_s']:.2f} s ({rep['stop_reason']})",
-        "x = " + ",".join(f"{a:.6g}" for a in x) + "   (v1,v2,v3 [rad/s], t1,t2,t3 [s])",
+        "x = " + ",".join(f"{a:.6g}" for a in x) + f"   ({X_FORMS[len(x)]} [rad/s, s])",
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
         "peak |M| / limit [N·m]: " + "   ".join(
             f"M{i + 1} {p:.4f} / {lim:g}" for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"]))),
