@@ -1,5 +1,6 @@
 """The searches on the paper's scenario over 20 seeds: quality, evaluations to the target and
-wall time (issue 3). Run: python benchmarks/bench_search.py [--seeds N] [--algorithm A]
+wall time (issue 3). Run: python benchmarks/bench_search.py [--seeds N] [--algorithm A] [--free]
+(--free: the same scenario with the profile's shape free, issue 6, target f <= 3150).
 
 Prints, per algorithm, every seed's f, t_k, feasibility and evaluations, then min/median/max
 of f and t_k, how many seeds reach the quality target (feasible and f <= 4515), and the number
@@ -11,14 +12,21 @@ import time
 
 import numpy as np
 
-from optimizer.scenario import load
+from optimizer.scenario import load, loads
 from optimizer.search import optimize
 
 TARGET = 4515.0
+#: Issue 6: with the profile's shape free, f <= 3150 on at least 9 of 10 seeds.
+TARGET_FREE = 3150.0
 
 
-def study(algorithm: str, seeds: int) -> None:
-    sc = load()
+def study(algorithm: str, seeds: int, free: bool = False) -> None:
+    global TARGET
+    if free:
+        sc = loads('name = "free"\n[motion]\nshape = "free"\n')
+        TARGET = TARGET_FREE
+    else:
+        sc = load()
     pr = sc.problem
     rows = []
     for seed in range(seeds):
@@ -50,9 +58,10 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--algorithm", choices=("default", "paper", "both"), default="both")
+    ap.add_argument("--free", action="store_true", help="the paper's scenario with a free shape")
     a = ap.parse_args()
     for alg in (("default", "paper") if a.algorithm == "both" else (a.algorithm,)):
-        study(alg, a.seeds)
+        study(alg, a.seeds, a.free)
 
 
 if __name__ == "__main__":

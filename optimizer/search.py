@@ -125,6 +125,11 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
         return ev.f, ev.sigma
 
     s = DefaultSettings(violation_scale=tuple(violation_scale(problem)))
+    if problem.shape_free:
+        # Twice the dimensions: bigger swarms and runs. On the paper's scenario with a free
+        # shape, 30 particles and 8 000 evaluations a run reach f <= 3 150 on 10 of 10 seeds,
+        # the 6-dimensional settings (20, 4 000) on 9 (benchmarks/bench_search.py --free).
+        s = dataclasses.replace(s, particles=30, run_evaluations=8_000)
     if search is not None and search.max_evaluations is not None:
         s = dataclasses.replace(s, max_evaluations=min(search.max_evaluations, s.max_evaluations))
 
