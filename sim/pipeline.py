@@ -26,7 +26,7 @@ from optimizer.objective import Problem
 from optimizer.scenario import Scenario, load, to_toml
 
 __all__ = ["PAPER_RESULT", "Candidate", "RunResult", "candidates_from_history", "run",
-           "is_paper_problem", "versions"]
+           "is_paper_problem", "versions", "run_stem", "prepare_out", "staging_folder"]
 
 #: The paper's published optimum, eq. (18).
 PAPER_RESULT = {
@@ -81,7 +81,8 @@ class RunResult:
 def is_paper_problem(problem: Problem) -> bool:
     """Whether a problem is the paper's (the embedded default scenario's)."""
     ref = load().problem
-    same = problem.arm == ref.arm and problem.cycle_cap == ref.cycle_cap and problem.dt == ref.dt
+    same = (problem.arm == ref.arm and problem.cycle_cap == ref.cycle_cap and problem.dt == ref.dt
+            and problem.motion == ref.motion and problem.shape_free == ref.shape_free)
     for name in ("q_start", "q_end", "t_accel", "t_const", "v_max", "torque_limit", "weights"):
         same = same and np.array_equal(getattr(problem, name), getattr(ref, name))
     return bool(same and problem.torque_reserve == ref.torque_reserve)
@@ -123,6 +124,36 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-") or "scenario"
 
 
+def run_stem(name: str, seed: int, kind: str = "") -> str:
+    """A run folder's name, ``<UTC timestamp>-<name>[-<kind>]-s<seed>``."""
+    tag = f"-{kind}" if kind else ""
+    return f"{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%SZ}-{_slug(name)}{tag}-s{seed}"
+
+
+def prepare_out(out) -> Path:
+    """Create the parent folder of run folders if needed, and check that it can be written.
+
+    Raises:
+      ValueError: "--out: ..." when it cannot be created or written.
+    """
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--out: cannot create {str(out)!r}: {e.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise ValueError(f"--out: {str(out)!r} is not writable")
+    return out
+
+
+def staging_folder(parent: Path, stem: str) -> Path:
+    """Create the temporary folder a run is assembled in, hidden in parent; :func:`_publish`
+    renames it when complete (remove it on failure)."""
+    tmp = parent / f".tmp-{stem}-{secrets.token_hex(4)}"
+    tmp.mkdir()
+    return tmp
+
+
 def _publish(tmp: Path, parent: Path, stem: str) -> Path:
     """Rename the finished temporary folder to a name no earlier run holds."""
     for i in range(1000):
@@ -158,15 +189,9 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
 
     t_start = time.perf_counter()
     algorithm = algorithm or sc.search.algorithm
-    out = Path(out)
-    stem = f"{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%SZ}-{_slug(sc.name)}-s{seed}"
+    stem = run_stem(sc.name, seed)
     # fail on an unusable output folder before spending the search
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"--out: cannot create {str(out)!r}: {e.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise ValueError(f"--out: {str(out)!r} is not writable")
+    out = prepare_out(out)
 
     res, t_search = run_search(sc, seed, algorithm, progress=progress)
     search_doc = optimization_report(sc, res, seed, t_search)
@@ -190,8 +215,7 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
     t_validate = time.perf_counter() - t0
 
     shown = chosen or (min(cands, key=lambda c: c.f) if cands else None)
-    tmp = out / f".tmp-{stem}-{secrets.token_hex(4)}"
-    tmp.mkdir()
+    tmp = staging_folder(out, stem)
     try:
         (tmp / "scenario.toml").write_text(to_toml(sc.resolved), encoding="utf-8")
         t0 = time.perf_counter()
