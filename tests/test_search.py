@@ -89,3 +89,23 @@ def test_optimize_cli_text_and_bad_options():
     assert r.returncode == 2
     assert r.stderr.startswith("workcycle: error: argument --algorithm: invalid choice: 'cma'")
     assert r.stderr.count("\n") == 1
+
+
+_FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the shape free
+
+
+def test_free_shape_search_meets_its_target_and_validates():
+    from optimizer.scenario import DEFAULT_SCENARIO
+    from sim.replay import validate
+
+    sc = load(DEFAULT_SCENARIO.parent / "free_shape.toml")
+    assert sc.problem.shape_free and sc.problem.dim == 12
+    best, good = None, 0
+    for seed in range(10):
+        r = optimize(sc.problem, np.random.default_rng(seed), "default", search=sc.search)
+        ev = sc.problem.evaluate(r.x, refine="all")
+        good += bool(ev.feasible[0]) and ev.f[0] <= _FREE_TARGET
+        if best is None or ev.f[0] < best[1]:
+            best = (r.x, ev.f[0])
+    assert good >= 9
+    assert validate(sc, best[0], keep_replay=False).passed
