@@ -447,6 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
     u.set_defaults(func=cmd_run)
 
     add_harness_commands(sub)
+    from sim.pareto import add_command as add_pareto  # the cost-time front (issue 6)
+
+    add_pareto(sub, UsageError)
     return p
 
 
