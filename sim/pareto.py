@@ -25,8 +25,9 @@ found under any cap is admissible under every cap >= its own t_k. So every feasi
 any search (the anchor included) is a candidate for every cap, and the best cycle admissible under
 a cap is the cheapest candidate that is feasible when evaluated under that cap. The front is the set
 of candidates that no other candidate beats in both t_k and f: sorted by t_k, a candidate is kept
-only if it is cheaper than every shorter one by more than :data:`F_RESOLUTION` (relative). Along
-the front, t_k increases and f strictly decreases. Every point on it is replayed in MuJoCo
+only if it is cheaper than every shorter one by more than :data:`F_RESOLUTION` (relative), and
+shorter than every cheaper one by at least :data:`T_RESOLUTION`. Along the front, t_k increases
+and f strictly decreases. Every point on it is replayed in MuJoCo
 (:func:`sim.replay.validate`, under its own cap) and its verdict reported.
 
 **Run folder.** ``<out>/<UTC timestamp>-<scenario>-pareto-s<seed>/``, assembled under a temporary
@@ -57,21 +58,22 @@ from optimizer.objective import Problem
 from optimizer.scenario import Scenario, to_toml
 
 __all__ = ["POINTS", "LOW_MARGIN", "HIGH_MARGIN", "POINT_EVALUATIONS", "STOP_AFTER_INFEASIBLE",
-           "F_RESOLUTION", "FILES", "Found", "SweepCap", "FrontPoint", "ParetoResult",
+           "F_RESOLUTION", "T_RESOLUTION", "FILES", "Found", "SweepCap", "FrontPoint", "ParetoResult",
            "shortest_cycle", "sweep_range", "pareto_front", "sweep", "run", "format_summary",
            "write_recording", "write_plot", "add_command"]
 
 #: Default number of caps swept (--points).
-POINTS = 8
+POINTS = 12
 #: The lowest cap is this fraction above the shortest cycle the velocity limits allow.
 LOW_MARGIN = 0.02
 #: The highest cap is this fraction above the cycle time of the optimum under the scenario's cap.
 HIGH_MARGIN = 0.05
 #: Evaluation budget of the search at each swept cap (the anchor gets the scenario's budget).
-#: Measured on the paper's scenario with a fixed and a free profile shape: see the report of
-#: issue 6; a front found this way is within the searches' seed-to-seed spread of one found with
-#: the full 37 500.
-POINT_EVALUATIONS = 15_000
+#: Measured on assets/free_shape.toml, seeds 1-4, against the best front pooled over 16 sweeps:
+#: 12 caps at 8 000 evaluations are on average 2.3 % (worst seed 2.9 %) above it and take 8.3 s;
+#: 8 caps at the full 37 500 are 1.4 % (2.2 %) above it and take 22 s, and cover less of the
+#: short end. More caps help the front more than more evaluations per cap.
+POINT_EVALUATIONS = 8_000
 #: After this many consecutive caps (from the longest down) without a feasible cycle, the shorter
 #: caps are skipped.
 STOP_AFTER_INFEASIBLE = 2
@@ -79,6 +81,10 @@ STOP_AFTER_INFEASIBLE = 2
 #: fraction of f: about the spread of f between seeds at one cap, so the front holds no pairs of
 #: near-copies whose slope would be noise.
 F_RESOLUTION = 1e-3
+#: A shorter cycle joins the front only if it is shorter than every cheaper one by at least this
+#: much [s]: two integration steps of the paper's 5 ms, far below the spacing of the caps. Closer
+#: pairs come from two searches that ended on the same cap-bound motion, and their slope is noise.
+T_RESOLUTION = 0.01
 
 FILES = {"scenario": "scenario.toml", "front": "front.json", "recording": "recording.rrd",
          "plot": "front.png"}
@@ -148,6 +154,7 @@ class FrontPoint:
       x: (d,) decision vector.  f [N²·m²·s].  cycle_time: t_k [s].
       peak_torque: (3,) continuous-time peak |M_i| [N·m].  torque_limit: (3,) M_max [N·m].
       feasible: the analytic verdict under its cap.
+      rms_torque: the weighted RMS torque sqrt(f / (t_k·Σw_i)) over the cycle [N·m].
       passed: the replay's verdict.  reasons: why it failed (empty when it passed).
       report: the ValidationReport (without the replay's arrays).
     """
@@ -160,6 +167,7 @@ class FrontPoint:
     peak_torque: np.ndarray
     torque_limit: np.ndarray
     feasible: bool
+    rms_torque: float
     passed: bool
     reasons: tuple[str, ...]
     report: object
@@ -168,7 +176,7 @@ class FrontPoint:
         return {"index": self.index, "cap": self.cap, "x": self.x, "f": self.f,
                 "cycle_time": self.cycle_time, "peak_torque": self.peak_torque,
                 "torque_limit": self.torque_limit, "feasible": self.feasible,
-                "passed": self.passed, "reasons": list(self.reasons)}
+                "rms_torque": self.rms_torque, "passed": self.passed, "reasons": list(self.reasons)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -209,13 +217,16 @@ def sweep_range(problem: Problem, optimum_cycle_time: float | None) -> tuple[flo
     return lo, hi
 
 
-def pareto_front(cycle_time, f, resolution: float = F_RESOLUTION) -> np.ndarray:
+def pareto_front(cycle_time, f, resolution: float = F_RESOLUTION,
+                 time_resolution: float = T_RESOLUTION) -> np.ndarray:
     """Indices of the non-dominated cycles, in increasing t_k.
 
     Args:
       cycle_time: (n,) t_k of feasible cycles [s].  f: (n,) their costs.
       resolution: a longer cycle is kept only if it is cheaper than every kept shorter one by
         more than this fraction of f.
+      time_resolution: a cycle is kept only if it is shorter than every kept cheaper one by at
+        least this much [s].
     Returns:
       (m,) indices; along them t_k increases and f strictly decreases.
     """
@@ -225,7 +236,11 @@ def pareto_front(cycle_time, f, resolution: float = F_RESOLUTION) -> np.ndarray:
     for i in np.lexsort((f, t)):  # by t_k, ties by f
         if not keep or f[i] < f[keep[-1]] - resolution * abs(f[keep[-1]]):
             keep.append(int(i))
-    return np.array(keep, dtype=int)
+    out: list[int] = []
+    for i in reversed(keep):  # from the cheapest: drop cycles barely shorter than a cheaper one
+        if not out or t[out[-1]] - t[i] >= time_resolution:
+            out.append(i)
+    return np.array(out[::-1], dtype=int)
 
 
 def _at_cap(problem: Problem, cap: float) -> Problem:
@@ -311,12 +326,14 @@ def _validate(sc: Scenario, front: list[Found]) -> list[FrontPoint]:
     from sim.replay import validate
 
     out = []
+    w = float(np.sum(sc.problem.weights))
     for i, fd in enumerate(front):
         at = dataclasses.replace(sc, problem=_at_cap(sc.problem, fd.cap))
         rep = validate(at, fd.x, keep_replay=False)
         out.append(FrontPoint(i, fd.cap, fd.x, fd.f, fd.cycle_time, fd.peak_torque,
                               np.array(sc.problem.torque_limit, dtype=float), fd.feasible,
-                              bool(rep.passed), tuple(rep.reasons), rep))
+                              math.sqrt(fd.f / (fd.cycle_time * w)), bool(rep.passed),
+                              tuple(rep.reasons), rep))
     return out
 
 
@@ -326,16 +343,14 @@ def slopes(front) -> list[dict]:
     Args:
       front: FrontPoint (or Found) objects in increasing t_k.
     Returns:
-      One dict per pair: ``between`` (i, i + 1), ``cycle_time`` (t_i, t_i+1) [s], ``df`` [N²·m²·s],
-      ``dt`` [s] and ``df_dt`` [N²·m²] (negative: a longer cycle is cheaper).
+      One dict per pair: ``between`` [i, i + 1] (front indices), ``cycle_time`` [t_i, t_i+1] [s],
+      ``df`` [N²·m²·s], ``dt`` [s] and ``df_dt`` [N²·m²] (negative: a longer cycle is cheaper).
     """
     out = []
-    for a, b in zip(front[:-1], front[1:]):
+    for i, (a, b) in enumerate(zip(front[:-1], front[1:])):
         dt = b.cycle_time - a.cycle_time
-        out.append({"between": [a.index if hasattr(a, "index") else None,
-                                b.index if hasattr(b, "index") else None],
-                    "cycle_time": [a.cycle_time, b.cycle_time], "df": b.f - a.f, "dt": dt,
-                    "df_dt": (b.f - a.f) / dt})
+        out.append({"between": [i, i + 1], "cycle_time": [a.cycle_time, b.cycle_time],
+                    "df": b.f - a.f, "dt": dt, "df_dt": (b.f - a.f) / dt})
     return out
 
 
@@ -402,6 +417,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
             "sweep": [r.row() for r in rows],
             "anchor": SweepCap(anchor.cap, anchor, None, None).row()["search"],
             "f_resolution": F_RESOLUTION,
+            "time_resolution_s": T_RESOLUTION,
             "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
                           "plots": t_plots, "total": time.perf_counter() - t_start},
             "versions": versions(),
@@ -436,7 +452,7 @@ def format_summary(sc: Scenario, r: ParetoResult) -> str:
     for row in reversed(r.sweep):
         fd = row.found
         if fd is None:
-            what = f"skipped ({STOP_AFTER_INFEASIBLE} longer caps had no feasible cycle)"
+            what = f"skipped (below {STOP_AFTER_INFEASIBLE} infeasible caps)"
         elif fd.feasible:
             what = f"f {fd.f:9.2f}  t_k {fd.cycle_time:.4f} s" + ("  (anchor)" if fd.anchor else "")
         else:
@@ -445,13 +461,15 @@ def format_summary(sc: Scenario, r: ParetoResult) -> str:
         lines.append(f"  {row.cap:8.4f}   {what:<38} {best}")
     sl = d["slopes"]
     lines.append(f"front: {len(r.front)} point(s), t_k increasing and f decreasing; each replayed in MuJoCo")
-    lines.append("   #   cap [s]   t_k [s]          f   peak |M1|, |M2|, |M3| [N·m]   df/dt_k [N²·m²]   validation")
+    lines.append("   #   cap [s]   t_k [s]  f [N²·m²·s]   peak |M1|, |M2|, |M3| [N·m]   RMS [N·m]"
+                 "   df/dt_k [N²·m²]   validation")
     for p in r.front:
         slope = "" if p.index == 0 else f"{sl[p.index - 1]['df_dt']:.1f}"
         verdict = "passed" if p.passed else "FAILED: " + "; ".join(p.reasons)
         peaks = ", ".join(f"{a:6.2f}" for a in p.peak_torque)
-        lines.append(f"  {p.index:2d}  {p.cap:8.4f}  {p.cycle_time:8.4f}  {p.f:9.2f}   {peaks:<27}"
-                     f"   {slope:>15}   {verdict}")
+        lines.append(f"  {p.index:2d}  {p.cap:8.4f}  {p.cycle_time:8.4f}  {p.f:11.2f}   {peaks:<27}"
+                     f"   {p.rms_torque:9.2f}   {slope:>15}   {verdict}")
+    lines.append("  (RMS: the weighted RMS torque sqrt(f / (t_k·Σw_i)) over the cycle)")
     lines.append("how much does a second of cycle time cost?")
     if sl:
         for s in sl:
@@ -461,7 +479,8 @@ def format_summary(sc: Scenario, r: ParetoResult) -> str:
         a, b = r.front[0], r.front[-1]
         lines.append(f"  over the whole front ({a.cycle_time:.3f} -> {b.cycle_time:.3f} s): "
                      f"{(b.f - a.f) / (b.cycle_time - a.cycle_time):.1f} N²·m² on average; the shortest "
-                     f"cycle costs {100 * (a.f / b.f - 1):.1f} % more than the cheapest")
+                     f"cycle costs {100 * (a.f / b.f - 1):.1f} % more than the cheapest, and its weighted "
+                     f"RMS torque is {a.rms_torque:.2f} N·m against {b.rms_torque:.2f} N·m")
     elif r.front:
         p = r.front[0]
         shorter = [row for row in r.sweep if row.cap < p.cycle_time and row.found is not None]
@@ -506,14 +525,14 @@ def _front_markdown(sc: Scenario, front, rows, t_fast) -> str:
     lines = [f"# {sc.name}: cost-time front", "",
              f"{len(front)} front point(s), {sum(p.passed for p in front)} passed the MuJoCo replay. "
              f"Shortest cycle the velocity limits allow: {t_fast:.4f} s.", "",
-             "| # | cap [s] | t_k [s] | f [N²·m²·s] | peak \\|M\\| [N·m] | df/dt_k [N²·m²] | validation |",
-             "|---|---|---|---|---|---|---|"]
+             "| # | cap [s] | t_k [s] | f [N²·m²·s] | peak \\|M\\| [N·m] | RMS [N·m] | df/dt_k [N²·m²] | validation |",
+             "|---|---|---|---|---|---|---|---|"]
     sl = slopes(front)
     for p in front:
         slope = "–" if p.index == 0 else f"{sl[p.index - 1]['df_dt']:.1f}"
         verdict = "passed" if p.passed else "FAILED: " + "; ".join(p.reasons).replace("|", "\\|")
         lines.append(f"| {p.index} | {p.cap:.4f} | {p.cycle_time:.4f} | {p.f:.2f} | "
-                     f"{', '.join(f'{a:.2f}' for a in p.peak_torque)} | {slope} | {verdict} |")
+                     f"{', '.join(f'{a:.2f}' for a in p.peak_torque)} | {p.rms_torque:.2f} | {slope} | {verdict} |")
     lines += ["", "## Sweep", "", "| cap [s] | search | best front point |", "|---|---|---|"]
     for r in rows:
         fd = r.found
@@ -536,7 +555,8 @@ def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
     * ``front/f``: the front, f [N²·m²·s] (a line); ``front/passed/f`` and ``front/failed/f``: the
       points by verdict (markers). On ``front_point`` and ``cycle_time``.
     * ``front/cycle_time`` [s], ``front/cap`` [s], ``front/peak_torque/j{i}`` [N·m],
-      ``front/torque_limit/j{i}`` [N·m], ``front/passed_flag`` (1/0), on the same two timelines;
+      ``front/torque_limit/j{i}`` [N·m], ``front/rms_torque`` (weighted RMS torque) [N·m],
+      ``front/passed_flag`` (1/0), on the same two timelines;
       ``front/slope`` df/dt_k [N²·m²] at the longer point of each pair.
     * ``sweep/best_f``: f of the best front point admissible under each cap; ``sweep/search_f``
       and ``sweep/search_cycle_time`` [s]: each feasible search's own result. On ``cap``.
@@ -593,6 +613,8 @@ def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
                            f"f, validation {key}", color, points=True)
             series(rec, "front/cycle_time", idx, [p.cycle_time for p in front], "t_k [s]", blue, True)
             series(rec, "front/cap", idx, [p.cap for p in front], "cap t^(k) [s]", grey, True)
+            series(rec, "front/rms_torque", idx, [p.rms_torque for p in front],
+                   "weighted RMS torque [N·m]", (148, 103, 189), True)
             series(rec, "front/passed_flag", idx, [float(p.passed) for p in front], "passed (1/0)",
                    green, True)
             for i in range(3):
@@ -651,8 +673,8 @@ def _blueprint(rrb):
               contents=["$origin/f", "$origin/passed/f", "$origin/failed/f"])
     scatter = rrb.Spatial2DView(origin="front/scatter", name="Front (2D): t_k → right, f ↑ (green passed)")
     details = rrb.Vertical(
-        ts("front/peak_torque", "Peak |M_i| [N·m] of each front point", contents=[
-            "front/peak_torque/**", "front/torque_limit/**"]),
+        ts("front/peak_torque", "Peak |M_i| and weighted RMS torque [N·m] of each front point", contents=[
+            "front/peak_torque/**", "front/torque_limit/**", "front/rms_torque"]),
         ts("front/slope", "df/dt_k [N²·m²] between neighbouring points", contents="$origin"),
         ts("front", "Cap and t_k [s], verdict (1/0)", contents=[
             "$origin/cap", "$origin/cycle_time", "$origin/passed_flag"]),

@@ -93,6 +93,7 @@ def test_front_points_are_feasible_and_validate(lowg):
         assert ev.f[0] == pytest.approx(p["f"], rel=1e-12)
         assert ev.cycle_time[0] == pytest.approx(p["cycle_time"], rel=1e-12) and p["cycle_time"] <= p["cap"]
         assert np.all(np.array(p["peak_torque"]) <= sc.problem.torque_limit)
+        assert p["rms_torque"] == pytest.approx(np.sqrt(p["f"] / (p["cycle_time"] * sc.problem.weights.sum())))
         assert p["passed"] and p["reasons"] == [] and p["validation"]["passed"]
         assert validate(at, x, keep_replay=False).passed  # the verdict is reproducible
 
@@ -131,7 +132,8 @@ def test_recording_holds_the_front(lowg):
     assert len(RrdReader(path).blueprints()) == 1, "the default blueprint must ship in the file"
     rec = _read(path)
     for entity in ("/front/f", "/front/passed/f", "/front/cycle_time", "/front/cap", "/front/slope",
-                   "/front/peak_torque/j1", "/front/peak_torque/j3", "/front/scatter", "/front/table",
+                   "/front/peak_torque/j1", "/front/peak_torque/j3", "/front/rms_torque", "/front/scatter",
+                   "/front/table",
                    "/sweep/best_f", "/sweep/search_f"):
         assert entity in rec, entity
     assert "/front/failed/f" not in rec  # every point passed
@@ -149,11 +151,17 @@ def test_recording_holds_the_front(lowg):
 def test_pareto_front_drops_dominated_points_and_near_copies():
     t = np.array([5.0, 4.0, 6.0, 4.5, 4.0001, 7.0])
     f = np.array([100.0, 130.0, 90.0, 120.0, 129.99, 95.0])
-    keep = pareto.pareto_front(t, f, resolution=1e-3)
+    keep = pareto.pareto_front(t, f, resolution=1e-3, time_resolution=0.01)
     # 4.0001 is within 0.1 % of 4.0's f, 7.0 costs more than 6.0: both dominated
     np.testing.assert_array_equal(keep, [1, 3, 0, 2])
     assert np.all(np.diff(t[keep]) > 0) and np.all(np.diff(f[keep]) < 0)
-    np.testing.assert_array_equal(pareto.pareto_front(t, f, resolution=0.0), [1, 4, 3, 0, 2])
+    # without resolutions, only strict dominance counts
+    np.testing.assert_array_equal(pareto.pareto_front(t, f, resolution=0.0, time_resolution=0.0),
+                                  [1, 4, 3, 0, 2])
+    # 4.0 is only 0.1 ms shorter than the cheaper 4.0001: the shorter of the pair goes
+    np.testing.assert_array_equal(pareto.pareto_front(t, f, resolution=0.0, time_resolution=0.01),
+                                  [4, 3, 0, 2])
+    assert pareto.pareto_front([], []).shape == (0,)
 
 
 def test_sweep_range_spans_fastest_motion_to_optimum():
