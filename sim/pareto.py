@@ -762,7 +762,7 @@ def add_command(sub, usage_error=ValueError) -> None:
       sub: the sub-parsers of the ``workcycle`` parser.
       usage_error: the exception class the CLI turns into a one-line error and exit 2.
     """
-    from sim.cli import _positive_int, _seed
+    from sim.cli import _seed, _whole_number
 
     p = sub.add_parser(
         "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
@@ -771,7 +771,7 @@ def add_command(sub, usage_error=ValueError) -> None:
                     "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
                     "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
     p.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
-    p.add_argument("--points", type=_positive_int, default=POINTS,
+    p.add_argument("--points", type=_whole_number(2), default=POINTS,
                    help=f"number of caps swept, >= 2 (default {POINTS})")
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
@@ -781,8 +781,6 @@ def add_command(sub, usage_error=ValueError) -> None:
     def cmd(args) -> int:
         from sim.cli import load_scenario
 
-        if args.points < 2:
-            raise usage_error(f"--points: must be >= 2, got {args.points}")
         sc = load_scenario(args.scenario)
         seed = sc.seed if args.seed is None else args.seed
         try:

@@ -191,8 +191,8 @@ def test_a_failing_verdict_exits_1_with_a_complete_folder(tmp_path):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["--points", "1"], "--points: must be >= 2, got 1"),
-    (["--points", "0"], "argument --points: must be >= 1, got 0"),
+    (["--points", "1"], "argument --points: must be >= 2, got 1"),
+    (["--points", "-3"], "argument --points: must be >= 2, got -3"),
     (["--points", "two"], "argument --points: expected a whole number, got 'two'"),
     (["--seed", "-1"], "argument --seed: must be >= 0, got -1"),
     (["{tmp}/nope.toml"], "scenario: no such file"),
