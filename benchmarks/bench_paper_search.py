@@ -16,9 +16,12 @@ from optimizer.search import optimize
 
 def main(seeds: int = 5) -> None:
     sc = load()
-    t0 = time.perf_counter()
-    sc.problem.evaluate(np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849]))
-    print(f"first evaluation in this process (compile or cache load): {time.perf_counter() - t0:.2f} s")
+    x_star = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+    for n in (1, 500):  # the single-threaded and the threaded kernel
+        t0 = time.perf_counter()
+        sc.problem.evaluate(np.tile(x_star, (n, 1)))
+        print(f"first evaluation of {n} particle(s) in this process (compile, or load of the "
+              f"compile cache): {time.perf_counter() - t0:.2f} s")
     for algorithm in ("paper", "default"):
         walls, evals = [], []
         for seed in range(seeds):

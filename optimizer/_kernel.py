@@ -271,14 +271,8 @@ def _evaluate_swarm(x, qa, s, ta, tz, models, k, dt, horizon, refine_from,
             out_tpeak[ip, j] = tpk
 
 
-#: Swarms smaller than this are evaluated on one thread: for a handful of particles the cost of
-#: waking the thread pool exceeds the work, and a busy machine makes the wait much longer.
-PARALLEL_FROM = 32
-
-_parallel = numba.njit(parallel=True, cache=True, fastmath=True)(_evaluate_swarm)
-_serial = numba.njit(parallel=False, cache=True, fastmath=True)(_evaluate_swarm)
-
-
-def evaluate_swarm(x, *args):
-    """Dispatch to the threaded or the single-threaded kernel by swarm size (same results)."""
-    (_parallel if x.shape[0] >= PARALLEL_FROM else _serial)(x, *args)
+# One build, threaded over particles, serves every swarm size. A second, single-threaded build
+# would save about 0.02 ms for one particle, but the compiler vectorises the two differently,
+# and a particle's f would then change in its last bit with the size of its batch.
+evaluate_swarm = numba.njit(parallel=True, cache=True, fastmath=True)(_evaluate_swarm)
+evaluate_swarm.__doc__ = _evaluate_swarm.__doc__
