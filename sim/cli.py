@@ -116,12 +116,16 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
             f"   {r['peak_torque'][i]:9.4f} / {r['torque_limit'][i]:<8.4g}   {r['P'][i]:10.3f}"
         )
     lines.append(f"f = {r['f']:.3f}   t_k = {r['cycle_time']:.4f} s")
-    if r["feasible"]:
-        lines.append("verdict: feasible")
-    else:
-        viol = ", ".join(f"{k} by {v:.4g}" for k, v in r["violations"].items())
-        lines.append(f"verdict: infeasible ({viol})")
+    lines.append(verdict_line(r))
     return "\n".join(lines)
+
+
+def verdict_line(r: dict) -> str:
+    """The analytic verdict of a report with keys feasible and violations."""
+    if r["feasible"]:
+        return "verdict: feasible"
+    viol = ", ".join(f"{k} by {v:.4g}" for k, v in r["violations"].items())
+    return f"verdict: infeasible ({viol})"
 
 
 def cmd_evaluate(args) -> int:
@@ -228,12 +232,8 @@ def format_optimization(sc: Scenario, rep: dict) -> str:
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
         "peak |M| / limit [N·m]: " + "   ".join(
             f"M{i + 1} {p:.4f} / {lim:g}" for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"]))),
+        verdict_line(rep),
     ]
-    if rep["feasible"]:
-        lines.append("verdict: feasible")
-    else:
-        viol = ", ".join(f"{k} by {v:.4g}" for k, v in rep["violations"].items())
-        lines.append(f"verdict: infeasible ({viol})")
     return "\n".join(lines)
 
 

@@ -576,7 +576,7 @@ def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
     import rerun as rr
     import rerun.blueprint as rrb
 
-    from sim.recording import APPLICATION_ID, time_nanos
+    from sim.recording import rrd_file, time_nanos
 
     path = Path(path)
     if not path.parent.is_dir():
@@ -598,11 +598,8 @@ def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
 
     blue, green, red, grey = (31, 119, 180), (44, 160, 44), (214, 39, 40), (127, 127, 127)
     joints = ((31, 119, 180), (255, 127, 14), (44, 160, 44))
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-    ok = False
-    try:
-        rec.save(path, default_blueprint=_blueprint(rrb))
-        rec.send_recording_name(f"{sc.name}: cost-time front, {len(front)} point(s)")
+    with rrd_file(path, _blueprint(rrb), f"{sc.name}: cost-time front, {len(front)} point(s)",
+                  recording_id) as rec:
         if front:
             idx = front_indexes(front)
             series(rec, "front/f", idx, [p.f for p in front], "front f [N²·m²·s]", blue)
@@ -651,13 +648,6 @@ def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
                    "this cap's search: t_k [s]", grey, True)
         rec.log("front/table", rr.TextDocument(_front_markdown(sc, front, rows, t_fast),
                                                media_type=rr.MediaType.MARKDOWN), static=True)
-        ok = True
-    finally:
-        rec.disconnect()
-        if not ok:
-            path.unlink(missing_ok=True)
-    if not path.is_file() or path.stat().st_size == 0:
-        raise OSError(f"recording: {str(path)!r} was not written")
     return path
 
 

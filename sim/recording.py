@@ -71,6 +71,8 @@ Candidates:
 
 from __future__ import annotations
 
+import contextlib
+
 import math
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -381,6 +383,28 @@ def _summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+@contextlib.contextmanager
+def rrd_file(path: Path, blueprint, name: str, recording_id=None):
+    """A recording stream saved to ``path`` with a default blueprint, whole or not at all.
+
+    Yields the stream. On leaving, the stream is disconnected (which writes the footer); if the
+    body raised, the partial file is removed. Raises OSError if no file was written.
+    """
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+    ok = False
+    try:
+        rec.save(path, default_blueprint=blueprint)
+        rec.send_recording_name(name)
+        yield rec
+        ok = True
+    finally:
+        rec.disconnect()
+        if not ok:
+            path.unlink(missing_ok=True)
+    if not path.is_file() or path.stat().st_size == 0:
+        raise OSError(f"recording: {str(path)!r} was not written")
+
+
 def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog],
                     candidates: Sequence[Mapping], *, recording_id: str | None = None) -> Path:
     """Write a Rerun recording of a replayed cycle, its search and its candidates.
@@ -416,11 +440,8 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
     if not path.parent.is_dir():
         raise FileNotFoundError(f"recording: no such folder {str(path.parent)!r}")
     time = np.asarray(replay.time, dtype=float)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-    ok = False
-    try:
-        rec.save(path, default_blueprint=_blueprint())
-        rec.send_recording_name(f"{scenario.name}: t_k {replay.cycle_time:.3f} s")
+    with rrd_file(path, _blueprint(), f"{scenario.name}: t_k {replay.cycle_time:.3f} s",
+                  recording_id) as rec:
         t = _time(time)
         _log_joints(rec, t, replay)
         _log_torques(rec, t, time, replay)
@@ -430,11 +451,4 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         _log_candidates(rec, cands, replay.x)
         rec.log("summary", rr.TextDocument(_summary_markdown(scenario, replay, len(history), cands),
                                            media_type=rr.MediaType.MARKDOWN), static=True)
-        ok = True
-    finally:
-        rec.disconnect()
-        if not ok:
-            path.unlink(missing_ok=True)
-    if not path.is_file() or path.stat().st_size == 0:
-        raise OSError(f"recording: {str(path)!r} was not written")
     return path
