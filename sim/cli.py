@@ -249,19 +249,6 @@ def cmd_optimize(args) -> int:
 
 
 # -- regress and validate (the MuJoCo harness) ------------------------------------------------
-def _count(option: str, lo: int = 0):
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
-        return v
-
-    return parse
-
-
 def _amount(option: str, positive: bool = False, hi: float | None = None):
     def parse(text: str) -> float:
         try:
@@ -354,9 +341,9 @@ def add_harness_commands(sub) -> None:
                                    "within tolerance, 1 beyond it.")
     r.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
     r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x*)")
-    r.add_argument("--samples", type=_count("--samples"), default=1000,
+    r.add_argument("--samples", type=_whole_number(0), default=1000,
                    help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
-    r.add_argument("--seed", type=_count("--seed"), default=0, help="seed of the random states (default 0)")
+    r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
     r.add_argument("--tolerance", type=_amount("--tolerance", positive=True), default=TORQUE_TOLERANCE,
                    help=f"largest torque difference accepted [N·m] (default {TORQUE_TOLERANCE:g})")
     r.add_argument("--mass-tolerance", type=_amount("--mass-tolerance", positive=True), default=MASS_TOLERANCE,
@@ -377,9 +364,9 @@ def add_harness_commands(sub) -> None:
     v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
                    help="evaluate the analytic torque of each step at its midpoint (default) or at its start")
     v.add_argument("--json", action="store_true", help="print one JSON object")
-    v.add_argument("--perturb", type=_count("--perturb"), default=0, metavar="N",
+    v.add_argument("--perturb", type=_whole_number(0), default=0, metavar="N",
                    help="also replay against N plants sampled around the model")
-    v.add_argument("--perturb-seed", type=_count("--perturb-seed"), default=0, metavar="S",
+    v.add_argument("--perturb-seed", type=_seed, default=0, metavar="S",
                    help="seed of the sampled plants (default 0)")
     v.add_argument("--perturb-payload", type=_amount("--perturb-payload", hi=1.0), default=0.1, metavar="F",
                    help="payload mass within ±F of nominal (default 0.1, i.e. ±10%%)")
