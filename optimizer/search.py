@@ -9,7 +9,7 @@ import numpy as np
 from .objective import Problem
 from .pso import DefaultSettings, PaperSettings, PSOResult, default_pso, paper_pso
 
-__all__ = ["optimize", "violation_scale", "slack_map", "synchronised_seeds", "search_box",
+__all__ = ["optimize", "violation_scale", "slack_map", "slack_unmap", "synchronised_seeds", "search_box",
            "ALGORITHMS"]
 
 ALGORITHMS = ("default", "paper")
@@ -55,6 +55,23 @@ def slack_map(problem: Problem):
     return to_x
 
 
+def slack_unmap(problem: Problem):
+    """The inverse of slack_map, for (n, d) decision vectors x: u_i = t_i / slack_i, clipped
+    into [0, 1] (a start time beyond the slack of this problem's cap maps to its latest)."""
+
+    def to_z(x):
+        x = np.asarray(x, dtype=float)
+        zero_t = x.copy()
+        zero_t[:, 3:6] = 0.0
+        slack = np.maximum(problem.timing(zero_t).t_max, 0.0)
+        z = x.copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z[:, 3:6] = np.where(slack > 0, np.clip(x[:, 3:6] / slack, 0.0, 1.0), 0.0)
+        return z
+
+    return to_z
+
+
 def synchronised_seeds(problem: Problem, n: int) -> np.ndarray:
     """(n, d) points z of synchronised motions: every joint starts at 0 and ends at T, for n
     cycle times T spread between the shortest the velocity limits allow and the cap, with the
@@ -81,7 +98,8 @@ def synchronised_seeds(problem: Problem, n: int) -> np.ndarray:
 
 def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "default",
              particles: int | None = None, iterations: int | None = None,
-             max_evaluations: int | None = None, search=None, callback=None) -> PSOResult:
+             max_evaluations: int | None = None, search=None, callback=None,
+             init=None) -> PSOResult:
     """Search the decision vector x = (v1, v2, v3, t1, t2, t3[, t_a1..3, t_z1..3]) of a cycle.
 
     Args:
@@ -91,6 +109,9 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
       particles, iterations, max_evaluations: override the settings.
       search: optimizer.scenario.SearchSettings; the paper's values when None.
       callback: called with every IterLog as it is made.
+      init: optional (k, d) decision vectors to start from (e.g. a solution of a neighbouring
+        problem): the default search seeds them, after its synchronised motions, into the first
+        swarm of every run; the paper's search puts them in place of its first k particles.
     Returns:
       The PSOResult, with x and the history's best_x as decision vectors x.
     """
@@ -114,7 +135,13 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
                                     max_evaluations=search.max_evaluations, chi=search.chi,
                                     inertia=search.inertia, c1=search.c1, c2=search.c2,
                                     topology=search.topology, alpha=search.alpha)
-        return paper_pso(evaluate, lo, hi, rng, dataclasses.replace(s, **over), callback=callback)
+        s = dataclasses.replace(s, **over)
+        start = None
+        if init is not None:
+            start = rng.uniform(lo, hi, (s.particles, lo.size))
+            k = min(len(init), s.particles)
+            start[:k] = np.asarray(init, dtype=float)[:k]
+        return paper_pso(evaluate, lo, hi, rng, s, init=start, callback=callback)
 
     # The default search works in z = (v, u, [shape]) coordinates, see slack_map.
     to_x = slack_map(problem)
@@ -137,8 +164,11 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
         return dataclasses.replace(h, best_x=to_x(h.best_x[None, :])[0])
 
     cb = None if callback is None else (lambda h: callback(in_x(h)))
-    r = default_pso(evaluate_z, lo, hi, rng, dataclasses.replace(s, **over),
-                    init=synchronised_seeds(problem, 10), callback=cb)
+    seeds = synchronised_seeds(problem, 10)
+    if init is not None:
+        seeds = np.concatenate([seeds, slack_unmap(problem)(np.atleast_2d(init))])
+    r = default_pso(evaluate_z, lo, hi, rng, dataclasses.replace(s, **over), init=seeds,
+                    callback=cb)
     xs = to_x(np.array([h.best_x for h in r.history]))
     hist = tuple(dataclasses.replace(h, best_x=xh) for h, xh in zip(r.history, xs))
     return dataclasses.replace(r, x=to_x(r.x[None, :])[0], history=hist)

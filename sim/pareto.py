@@ -77,6 +77,9 @@ POINT_EVALUATIONS = 8_000
 #: After this many consecutive caps (from the longest down) without a feasible cycle, the shorter
 #: caps are skipped.
 STOP_AFTER_INFEASIBLE = 2
+#: Each cap's search starts from this many of the cheapest cycles found for the longer caps
+#: (besides its own seeds): a cycle found for one cap is a good start for its neighbour.
+WARM_STARTS = 5
 #: A longer cycle joins the front only if it is cheaper than every shorter one by more than this
 #: fraction of f: about the spread of f between seeds at one cap, so the front holds no pairs of
 #: near-copies whose slope would be noise.
@@ -247,12 +250,13 @@ def _at_cap(problem: Problem, cap: float) -> Problem:
     return dataclasses.replace(problem, cycle_cap=float(cap))
 
 
-def _search(problem: Problem, cap: float, rng, search, max_evaluations, anchor=False) -> Found:
+def _search(problem: Problem, cap: float, rng, search, max_evaluations, anchor=False,
+            init=None) -> Found:
     from optimizer.search import optimize
 
     pr = _at_cap(problem, cap)
     t0 = time.perf_counter()
-    res = optimize(pr, rng, "default", max_evaluations=max_evaluations, search=search)
+    res = optimize(pr, rng, "default", max_evaluations=max_evaluations, search=search, init=init)
     elapsed = time.perf_counter() - t0
     ev = pr.evaluate(res.x, refine="all")
     return Found(cap=float(cap), x=np.array(res.x, dtype=float), f=float(ev.f[0]),
@@ -292,7 +296,11 @@ def sweep(sc: Scenario, seed: int, points: int = POINTS, point_evaluations: int 
         if caps[k] == pr.cycle_cap:  # the anchor already searched this cap
             found[k] = anchor
         else:
-            found[k] = _search(pr, caps[k], rngs[k + 1], sc.search, budget)
+            # warm start from the cheapest cycles found for the longer caps
+            done = sorted((fd for fd in [anchor] + found if fd is not None and fd.feasible),
+                          key=lambda fd: fd.f)[:WARM_STARTS]
+            found[k] = _search(pr, caps[k], rngs[k + 1], sc.search, budget,
+                               init=np.array([fd.x for fd in done]) if done else None)
             if log:
                 log(_found_line(f"cap {k + 1}/{points}", found[k]))
         misses = 0 if found[k].feasible else misses + 1

@@ -214,7 +214,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
 
 def _fake_search(x_of):
     """A stand-in for pareto._search that returns the fixture's first front point at once."""
-    def search(problem, cap, rng, search, max_evaluations, anchor=False):
+    def search(problem, cap, rng, search, max_evaluations, anchor=False, init=None):
         x = np.array(x_of)
         pr = dataclasses.replace(problem, cycle_cap=float(cap))
         ev = pr.evaluate(x, refine="all")

@@ -95,7 +95,11 @@ def test_interrupt_leaves_no_folder(tmp_path):
         (folder,) = list(tmp_path.iterdir())
         assert (folder / "result.json").is_file() and (folder / "recording.rrd").is_file()
     else:
-        assert p.returncode == 130 and err.strip().endswith("workcycle: interrupted")
+        # 130 from the CLI's handler; -SIGINT if the signal came while Python was still
+        # importing, before the CLI runs (a loaded machine starts slowly)
+        assert p.returncode in (130, -signal.SIGINT), (p.returncode, err)
+        if p.returncode == 130:
+            assert err.strip().endswith("workcycle: interrupted")
         assert list(tmp_path.iterdir()) == []
 
 
