@@ -176,8 +176,9 @@ class Progress:
         sys.stderr.flush()
 
     def close(self) -> None:
+        """Erase the bar: the search may stop before its budget, and the summary follows."""
         if self.enabled and self.last >= 0:
-            sys.stderr.write("\n")
+            sys.stderr.write("\r\033[K")
             sys.stderr.flush()
 
 
