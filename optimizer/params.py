@@ -58,6 +58,10 @@ class ArmParams:
             raise ValueError(f"inertia: expected shape (3, 3), got {inertia.shape}")
         if not np.all(np.isfinite(inertia)) or np.any(inertia < 0):
             raise ValueError("inertia: values must be finite and non-negative")
+        for i, (a, b, c) in enumerate(inertia):
+            if a > b + c or b > a + c or c > a + b:
+                raise ValueError(f"inertia: link {i + 1}'s diagonal ({a:g}, {b:g}, {c:g}) is not a rigid "
+                                 "body's: no moment may exceed the sum of the other two")
         if min(lengths) <= 0:
             raise ValueError("lengths: every link length must be positive")
         if min(masses) < 0:

@@ -197,6 +197,9 @@ def paper_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
     if s.topology not in ("global", "ring"):
         raise ValueError(f"topology: expected 'global' or 'ring', got {s.topology!r}")
     n_p, d = s.particles, lo.size
+    if s.max_evaluations is not None and s.max_evaluations < n_p:
+        raise ValueError(f"max_evaluations: the paper's search evaluates its whole swarm of {n_p} "
+                         f"first, got a budget of {s.max_evaluations}")
     vmax = (hi - lo) / 10.0 if s.step is None else np.asarray(s.step, dtype=float)
     x = rng.uniform(lo, hi, (n_p, d)) if init is None else np.array(init, dtype=float)
     vel = rng.uniform(-vmax, vmax, (n_p, d))
@@ -412,6 +415,9 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
     """
     lo, hi = _check_box(lo, hi)
     s = settings
+    if s.max_evaluations < 2 * s.particles:
+        raise ValueError(f"max_evaluations: the default search needs at least two swarms' worth "
+                         f"({2 * s.particles} for {s.particles} particles), got {s.max_evaluations}")
     scale = None if s.violation_scale is None else np.asarray(s.violation_scale, dtype=float)
     run = _Counter(evaluate, scale, lo, hi, callback)
     stale = 0

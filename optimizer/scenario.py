@@ -8,6 +8,7 @@ whose one-line message names the field and the reason.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -25,6 +26,16 @@ __all__ = ["ScenarioError", "Scenario", "SearchSettings", "ValidationSettings", 
 
 #: The paper's scenario, shipped with the package.
 DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "assets" / "paper.toml"
+
+
+#: Largest seed (2^63 − 1, the largest TOML integer).
+SEED_MAX = 2**63 - 1
+#: Largest scenario file read.
+MAX_FILE_BYTES = 1 << 20
+#: Most integration samples one cycle may need (limits.cycle_time / objective.dt).
+MAX_SAMPLES = 200_000
+#: Most MuJoCo steps one replay may need ((2·cycle_time + settle_time) / validation.timestep).
+MAX_STEPS = 5_000_000
 
 
 class ScenarioError(ValueError):
@@ -50,22 +61,22 @@ _PAPER = ArmParams()
 #: section -> key -> Field. Defaults are the paper's scenario (spec §1-6).
 FIELDS: dict[str, dict[str, Field]] = {
     "": {
-        "name": Field("str", "paper", doc="scenario name, used in run folder names"),
+        "name": Field("str", "paper", doc="scenario name, used in run folder names (at most 64 characters)"),
         "description": Field("str", "", doc="free text"),
-        "seed": Field("int", 1, lo=0, doc="seed of numpy.random.default_rng for the search"),
+        "seed": Field("int", 1, lo=0, hi=SEED_MAX, doc="seed of numpy.random.default_rng for the search"),
     },
     "robot": {
         "mjcf": Field("str", "", doc="MJCF file to read the arm from (relative to the scenario); "
                       "when set, the other robot fields except payload must be left out, and its motor "
                       "ranges are the torque limits"),
-        "lengths": Field("vec3s", list(_PAPER.lengths), "m", "link lengths l1, l2, l3", lo=0, lo_open=True),
-        "masses": Field("vec3s", list(_PAPER.masses), "kg", "link masses m1, m2, m3", lo=0),
-        "com": Field("vec3s", list(_PAPER.com), "m", "centre of mass of each link from its proximal joint", lo=0),
+        "lengths": Field("vec3s", list(_PAPER.lengths), "m", "link lengths l1, l2, l3", lo=0, lo_open=True, hi=100.0),
+        "masses": Field("vec3s", list(_PAPER.masses), "kg", "link masses m1, m2, m3", lo=0, lo_open=True, hi=1e6),
+        "com": Field("vec3s", list(_PAPER.com), "m", "centre of mass of each link from its proximal joint", lo=0, hi=100.0),
         "inertia": Field("mat33", [list(r) for r in _PAPER.inertia], "kg·m²",
                          "inertia diagonals (Ixx, Iyy, Izz) of each link about its centre of mass; "
-                         "z along the link, y along the joint axis", lo=0),
-        "payload": Field("float", _PAPER.payload, "kg", "point mass at the end effector", lo=0),
-        "gravity": Field("float", _PAPER.gravity, "m/s²", "gravitational acceleration", lo=0),
+                         "z along the link, y along the joint axis", lo=0, lo_open=True, hi=1e6),
+        "payload": Field("float", _PAPER.payload, "kg", "point mass at the end effector", lo=0, hi=1e6),
+        "gravity": Field("float", _PAPER.gravity, "m/s²", "gravitational acceleration", lo=0, hi=100.0),
     },
     "task": {
         "start": Field("point", {"joints": [-0.266, -0.607, -1.928]}, "rad or m",
@@ -75,34 +86,36 @@ FIELDS: dict[str, dict[str, Field]] = {
     "motion": {
         "model": Field("models", "scurve", doc="motion model, one for all joints or one per joint: "
                        + ", ".join(MODELS), choices=MODELS),
-        "t_accel": Field("vec3", 0.05, "s", "jerk time t_a per joint (S-curve)", lo=0, lo_open=True),
+        "t_accel": Field("vec3", 0.05, "s", "jerk time t_a per joint (S-curve)", lo=0, lo_open=True, hi=10.0),
         "t_const": Field("vec3", 0.1, "s", "constant-acceleration time t_z per joint (S-curve; "
-                         "the acceleration time of a trapezoid)", lo=0),
+                         "the acceleration time of a trapezoid)", lo=0, hi=10.0),
         "shape": Field("str", "fixed", doc="'fixed': t_a, t_z as given; 'free': t_a, t_z of each "
                        "joint are decision variables too (x of 12)", choices=("fixed", "free")),
-        "t_accel_min": Field("vec3", 0.02, "s", "smallest free t_a (a jerk bound)", lo=0, lo_open=True),
-        "t_accel_max": Field("vec3", 0.5, "s", "largest free t_a", lo=0, lo_open=True),
-        "t_const_max": Field("vec3", 1.0, "s", "largest free t_z", lo=0, lo_open=True),
+        "t_accel_min": Field("vec3", 0.02, "s", "smallest free t_a (a jerk bound)", lo=0, lo_open=True,
+                             hi=10.0),
+        "t_accel_max": Field("vec3", 0.5, "s", "largest free t_a", lo=0, lo_open=True, hi=10.0),
+        "t_const_max": Field("vec3", 1.0, "s", "largest free t_z", lo=0, lo_open=True, hi=10.0),
         "max_jerk": Field("vec3", math.inf, "rad/s³", "jerk limit of a free shape (inf: none)",
                           lo=0, lo_open=True, allow_inf=True),
     },
     "limits": {
-        "velocity": Field("vec3", 1.15, "rad/s", "v_max per joint", lo=0, lo_open=True),
-        "torque": Field("vec3", [10.0, 50.0, 30.0], "N·m", "M_max per joint", lo=0, lo_open=True),
-        "cycle_time": Field("float", 10.0, "s", "cycle-time cap t^(k)", lo=0, lo_open=True),
+        "velocity": Field("vec3", 1.15, "rad/s", "v_max per joint", lo=0, lo_open=True, hi=1e3),
+        "torque": Field("vec3", [10.0, 50.0, 30.0], "N·m", "M_max per joint", lo=0, lo_open=True, hi=1e9),
+        "cycle_time": Field("float", 10.0, "s", "cycle-time cap t^(k)", lo=0, lo_open=True, hi=600.0),
         "torque_reserve": Field("float", 0.0, "", "fraction of each torque limit held back from "
                                 "the search, as headroom for feedback and model mismatch",
                                 lo=0, hi=1, hi_open=True),
     },
     "objective": {
-        "weights": Field("vec3", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0),
-        "dt": Field("float", 0.005, "s", "largest integration step", lo=0, lo_open=True, hi=1.0),
+        "weights": Field("vec3", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0, hi=1e6),
+        "dt": Field("float", 0.005, "s", "largest integration step; at most a quarter of the smallest "
+                     "S-curve t_a, so that no torque peak hides between samples", lo=1e-4, hi=0.05),
     },
     "search": {
         "algorithm": Field("str", "default", doc="'default' or 'paper'", choices=("default", "paper")),
         "particles": Field("int", 500, doc="swarm size of the paper's search", lo=2, hi=100_000),
         "iterations": Field("int", 75, doc="iterations of the paper's search", lo=1, hi=1_000_000),
-        "max_evaluations": Field("int", 37_500, doc="evaluation budget of either search", lo=1),
+        "max_evaluations": Field("int", 37_500, doc="evaluation budget of either search", lo=100, hi=10_000_000),
         "topology": Field("str", "global", doc="'global' or 'ring' (local best, paper only)",
                           choices=("global", "ring")),
         "chi": Field("float", 0.8, doc="constriction factor χ (paper's search)", lo=0, lo_open=True),
@@ -116,9 +129,9 @@ FIELDS: dict[str, dict[str, Field]] = {
                            lo=0, lo_open=True),
     },
     "validation": {
-        "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=0, lo_open=True, hi=0.1),
-        "kp": Field("vec3", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0),
-        "kd": Field("vec3", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0),
+        "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=1e-5, hi=0.01),
+        "kp": Field("vec3", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0, hi=1e9),
+        "kd": Field("vec3", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0, hi=1e9),
         "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0),
         "max_final_error": Field("float", 1e-3, "m", "largest end-effector error at t_k", lo=0),
         "saturation_tolerance": Field("float", 0.05, "N·m",
@@ -126,7 +139,7 @@ FIELDS: dict[str, dict[str, Field]] = {
         "max_torque_deviation": Field("float", 0.5, "N·m",
                                       "largest applied minus analytic torque allowed", lo=0),
         "fail_on_contact": Field("bool", False, doc="fail when the arm touches the floor or itself"),
-        "settle_time": Field("float", 0.0, "s", "time simulated after t_k", lo=0),
+        "settle_time": Field("float", 0.0, "s", "time simulated after t_k", lo=0, hi=60.0),
     },
 }
 
@@ -214,7 +227,7 @@ def _point(where: str, value) -> dict:
     if not isinstance(value, dict):
         raise ScenarioError(f"{where}: expected a table {{joints = [...]}} or {{point = [...], reach, elbow}}")
     keys = set(value)
-    any_f = Field("float", 0)
+    any_f = Field("float", 0, lo=-1000.0, hi=1000.0)
     if keys == {"joints"}:
         return {"joints": _numbers(f"{where}.joints", value["joints"], any_f, 3)}
     if keys == {"point", "reach", "elbow"}:
@@ -323,6 +336,8 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{where}: not valid TOML: {e}") from None
     t, given = _resolve_tables(data)
+    if len(t[""]["name"]) > 64:
+        raise ScenarioError(f"name: at most 64 characters, got {len(t['']['name'])}")
     robot = t["robot"]
     mjcf: Path | None = None
     if robot["mjcf"]:
@@ -330,8 +345,14 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
         if clash:
             raise ScenarioError(f"robot.{clash[0]}: cannot be given together with robot.mjcf")
         base = source.parent if source else Path.cwd()
-        mjcf = (base / robot["mjcf"]).resolve()
-        if not mjcf.is_file():
+        try:
+            mjcf = (base / robot["mjcf"]).resolve()
+            exists, is_dir = mjcf.is_file(), mjcf.is_dir()
+        except (ValueError, OSError):
+            raise ScenarioError(f"robot.mjcf: not a usable path {robot['mjcf']!r}") from None
+        if is_dir:
+            raise ScenarioError(f"robot.mjcf: {str(mjcf)!r} is a folder, not a file")
+        if not exists:
             raise ScenarioError(f"robot.mjcf: no such file {str(mjcf)!r}")
         if arm_from_mjcf is None:
             raise ScenarioError("robot.mjcf: reading an MJCF needs the simulator (use the workcycle CLI)")
@@ -357,9 +378,18 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
             raise ScenarioError(f"robot.{e}") from None
     q_a = _resolve_point("task.start", t["task"]["start"], arm)
     q_b = _resolve_point("task.end", t["task"]["end"], arm)
+    if np.array_equal(q_a, q_b):
+        raise ScenarioError("task.end: equals task.start, so there is no motion to optimise")
     lim, mot, obj = t["limits"], t["motion"], t["objective"]
     if obj["dt"] > lim["cycle_time"]:
         raise ScenarioError("objective.dt: must not exceed limits.cycle_time")
+    if lim["cycle_time"] / obj["dt"] > MAX_SAMPLES:
+        raise ScenarioError(f"objective.dt: {obj['dt']:g} s gives {lim['cycle_time'] / obj['dt']:.3g} samples "
+                            f"over limits.cycle_time; at most {MAX_SAMPLES:,} are allowed")
+    steps = (2 * lim["cycle_time"] + t["validation"]["settle_time"]) / t["validation"]["timestep"]
+    if steps > MAX_STEPS:
+        raise ScenarioError(f"validation.timestep: {t['validation']['timestep']:g} s gives up to {steps:.3g} "
+                            f"steps; at most {MAX_STEPS:,} are allowed")
     if sum(obj["weights"]) <= 0:
         raise ScenarioError("objective.weights: at least one weight must be positive")
     if any(a > b for a, b in zip(mot["t_accel_min"], mot["t_accel_max"])):
@@ -368,6 +398,16 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
         if m == "trapezoid" and mot["t_const"][j] <= 0 and mot["shape"] == "fixed":
             raise ScenarioError(f"motion.t_const: joint {j + 1} is a trapezoid, whose acceleration "
                                 "time must be > 0")
+    # The continuous peak check finds every torque peak from the samples only if a jerk phase
+    # spans a few samples (optimizer.objective): dt <= t_a / 4 for every S-curve joint.
+    shortest = [(mot["t_accel_min"] if mot["shape"] == "free" else mot["t_accel"])[j]
+                for j, m in enumerate(mot["model"]) if m == "scurve"]
+    shortest += [mot["t_const"][j] for j, m in enumerate(mot["model"])
+                 if m == "trapezoid" and mot["shape"] == "fixed"]
+    if shortest and obj["dt"] > min(shortest) / 4:
+        raise ScenarioError(f"objective.dt: must be at most a quarter of the shortest ramp "
+                            f"({min(shortest):g} s), so that no torque peak hides between samples; "
+                            f"got {obj['dt']:g} s")
     problem = Problem(
         arm=arm, q_start=q_a, q_end=q_b, t_accel=mot["t_accel"], t_const=mot["t_const"],
         v_max=lim["velocity"], torque_limit=lim["torque"], cycle_cap=lim["cycle_time"],
@@ -407,6 +447,10 @@ def load(path: str | Path | None = None, arm_from_mjcf: ArmLoader | None = None)
     """Load a scenario file; None loads the paper's scenario shipped in assets/."""
     p = DEFAULT_SCENARIO if path is None else Path(path)
     try:
+        if p.exists() and not p.is_dir() and not p.is_file():
+            raise ScenarioError(f"scenario: {str(p)!r} is not a regular file")
+        if p.is_file() and p.stat().st_size > MAX_FILE_BYTES:
+            raise ScenarioError(f"scenario: {str(p)!r} is larger than {MAX_FILE_BYTES // 1024} KiB")
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ScenarioError(f"scenario: no such file {str(p)!r}") from None
@@ -427,7 +471,9 @@ def _toml_value(v) -> str:
     if isinstance(v, float):
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        # JSON escapes quotes, backslashes and control characters as TOML's basic strings
+        # want them; TOML also forbids a raw DEL
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(a) for a in v) + "]"
     if isinstance(v, dict):

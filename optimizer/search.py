@@ -158,7 +158,7 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
         # the 6-dimensional settings (20, 4 000) on 9 (benchmarks/bench_search.py --free).
         s = dataclasses.replace(s, particles=30, run_evaluations=8_000)
     if search is not None and search.max_evaluations is not None:
-        s = dataclasses.replace(s, max_evaluations=min(search.max_evaluations, s.max_evaluations))
+        s = dataclasses.replace(s, max_evaluations=search.max_evaluations)
 
     def in_x(h):
         return dataclasses.replace(h, best_x=to_x(h.best_x[None, :])[0])

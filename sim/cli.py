@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from optimizer.scenario import Scenario, ScenarioError
+from optimizer.scenario import SEED_MAX, Scenario, ScenarioError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -137,23 +137,29 @@ def cmd_evaluate(args) -> int:
 
 
 # -- optimize ---------------------------------------------------------------------------------
-def _whole_number(minimum: int):
-    """An argparse type: a whole number >= minimum (argparse names the option in its error)."""
+def _whole_number(minimum: int, maximum: int):
+    """An argparse type: a whole number in [minimum, maximum] (argparse names the option)."""
 
     def parse(text):
         try:
-            v = int(text)
+            v = int(text) if len(text) <= 30 else None
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+            v = None
+        if v is None:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text[:40]!r}")
         if v < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {v}")
+        if v > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum:,}, got {v}")
         return v
 
     return parse
 
 
-_positive_int = _whole_number(1)
-_seed = _whole_number(0)
+#: Seeds of numpy.random.default_rng, as the scenario's `seed` field takes them.
+_seed = _whole_number(0, SEED_MAX)
+_particles = _whole_number(2, 100_000)
+_iterations = _whole_number(1, 1_000_000)
 
 
 class Progress:
@@ -195,8 +201,11 @@ def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iteratio
     bar = Progress(budget, progress)
     t0 = time.perf_counter()
     try:
-        res = optimize(sc.problem, np.random.default_rng(seed), algorithm, particles=particles,
-                       iterations=iterations, search=sc.search, callback=bar)
+        try:
+            res = optimize(sc.problem, np.random.default_rng(seed), algorithm, particles=particles,
+                           iterations=iterations, search=sc.search, callback=bar)
+        except ValueError as e:  # a budget too small for the swarm
+            raise UsageError(f"search.{e}") from None
     finally:
         bar.close()
     return res, time.perf_counter() - t0
@@ -278,22 +287,31 @@ def read_result_x(path: str, dim: int = 6) -> np.ndarray:
         raise UsageError(f"--result: {str(p)!r} is not UTF-8 text") from None
     except json.JSONDecodeError as e:
         raise UsageError(f"--result: {str(p)!r} is not JSON: {e.msg} at line {e.lineno}") from None
+    except (RecursionError, ValueError):  # nesting too deep, or an integer too long to parse
+        raise UsageError(f"--result: {str(p)!r} is not JSON this tool can read") from None
     except OSError as e:
         raise UsageError(f"--result: cannot read {str(p)!r}: {e.strerror}") from None
     if not isinstance(data, dict) or "x" not in data:
         raise UsageError(f"--result: {str(p)!r} has no key \"x\"")
     x = data["x"]
-    if (not isinstance(x, list) or len(x) != dim
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x)):
-        raise UsageError(f"--result: x in {str(p)!r} must be a list of {dim} finite numbers, got {x!r}")
+
+    def finite(v):
+        try:
+            return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        except OverflowError:  # an integer beyond float range
+            return False
+
+    if not isinstance(x, list) or len(x) != dim or not all(finite(v) for v in x):
+        raise UsageError(f"--result: x in {str(p)!r} must be a list of {dim} finite numbers, "
+                         f"got {str(x)[:80]}")
     return np.array(x, dtype=float)
 
 
 def cmd_regress(args) -> int:
-    from sim.regress import PAPER_X, format_regression, regress
+    from sim.regress import default_x, format_regression, regress
 
     sc = load_scenario(args.scenario)
-    x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else PAPER_X
+    x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc.problem)
     try:
         r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
                     mass_tolerance=args.mass_tolerance)
@@ -341,8 +359,9 @@ def add_harness_commands(sub) -> None:
                                    "MuJoCo's on x's planned trajectory and on random states. Exit 0 "
                                    "within tolerance, 1 beyond it.")
     r.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
-    r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x*)")
-    r.add_argument("--samples", type=_whole_number(0), default=1000,
+    r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x* where it fits the scenario, "
+                        "else a synchronised motion)")
+    r.add_argument("--samples", type=_whole_number(0, 1_000_000), default=1000,
                    help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
     r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
     r.add_argument("--tolerance", type=_amount("--tolerance", positive=True), default=TORQUE_TOLERANCE,
@@ -365,7 +384,7 @@ def add_harness_commands(sub) -> None:
     v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
                    help="evaluate the analytic torque of each step at its midpoint (default) or at its start")
     v.add_argument("--json", action="store_true", help="print one JSON object")
-    v.add_argument("--perturb", type=_whole_number(0), default=0, metavar="N",
+    v.add_argument("--perturb", type=_whole_number(0, 10_000), default=0, metavar="N",
                    help="also replay against N plants sampled around the model")
     v.add_argument("--perturb-seed", type=_seed, default=0, metavar="S",
                    help="seed of the sampled plants (default 0)")
@@ -384,6 +403,8 @@ def add_harness_commands(sub) -> None:
 def cmd_run(args) -> int:
     from sim import pipeline
 
+    if not args.out.strip():
+        raise UsageError("--out: must name a folder")
     sc = load_scenario(args.scenario)
     seed = sc.seed if args.seed is None else args.seed
     if args.plots:
@@ -416,9 +437,9 @@ def build_parser() -> argparse.ArgumentParser:
     o = sub.add_parser("optimize", help="search the best cycle on the analytic model")
     o.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
     o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
-    o.add_argument("--particles", type=_positive_int,
+    o.add_argument("--particles", type=_particles,
                    help="swarm size (the paper's search) or swarm size of each run (default search)")
-    o.add_argument("--iterations", type=_positive_int, help="iteration limit")
+    o.add_argument("--iterations", type=_iterations, help="iteration limit")
     o.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
     o.add_argument("--json", action="store_true", help="print one JSON object")
     o.set_defaults(func=cmd_optimize)
@@ -440,7 +461,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _terminate(signum, frame):  # SIGTERM (e.g. a cancelled CI job): unwind like Ctrl-C
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

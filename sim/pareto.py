@@ -769,7 +769,7 @@ def add_command(sub, usage_error=ValueError) -> None:
                     "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
                     "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
     p.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
-    p.add_argument("--points", type=_whole_number(2), default=POINTS,
+    p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
                    help=f"number of caps swept, >= 2 (default {POINTS})")
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
@@ -779,6 +779,8 @@ def add_command(sub, usage_error=ValueError) -> None:
     def cmd(args) -> int:
         from sim.cli import load_scenario
 
+        if not args.out.strip():
+            raise usage_error("--out: must name a folder")
         sc = load_scenario(args.scenario)
         seed = sc.seed if args.seed is None else args.seed
         try:

@@ -47,7 +47,7 @@ class Candidate:
 
     Attributes:
       index: rank by f among the candidates (0 is the cheapest).
-      x: (6,) decision vector [rad/s, s].  f: cost.  cycle_time: t_k [s].
+      x: (d,) decision vector, d = 6 or 12 [rad/s, s].  f: cost.  cycle_time: t_k [s].
       feasible: the analytic model's verdict.  passed: the replay's verdict.
       reasons: why the replay failed (empty when it passed).
       report: the ValidationReport.
@@ -173,10 +173,17 @@ def _publish(tmp: Path, parent: Path, stem: str) -> Path:
 def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
     from sim.replay import validate
 
+    if not xs:
+        return []
     ev = sc.problem.evaluate(np.array(xs), refine="all")
     out = []
     for i, x in enumerate(xs):
-        rep = validate(sc, x)
+        try:
+            rep = validate(sc, x)
+        except ValueError as e:  # a cycle the replay cannot run (e.g. one that never ends)
+            out.append(Candidate(i, np.array(x), float(ev.f[i]), float(ev.cycle_time[i]),
+                                 bool(ev.feasible[i]), False, (f"not replayable: {e}",), None))
+            continue
         out.append(Candidate(i, np.array(x), float(ev.f[i]), float(ev.cycle_time[i]),
                              bool(ev.feasible[i]), bool(rep.passed), tuple(rep.reasons), rep))
     return out
@@ -185,18 +192,35 @@ def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
 def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
         plots: bool = False, progress: bool = False) -> RunResult:
     """Optimise, validate, record and write the run folder; see the module docstring."""
-    from sim.cli import optimization_report, run_search
-
     t_start = time.perf_counter()
     algorithm = algorithm or sc.search.algorithm
     stem = run_stem(sc.name, seed)
     # fail on an unusable output folder before spending the search
     out = prepare_out(out)
+    try:
+        tmp = staging_folder(out, stem)
+    except OSError as e:
+        raise ValueError(f"--out: cannot write a run folder in {str(out)!r}: {e.strerror}") from None
+    try:
+        folder, chosen, cands, doc = _run_in(tmp, out, stem, sc, seed, algorithm, plots, progress,
+                                             t_start)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    doc["folder"] = str(folder)
+    return RunResult(folder, chosen, tuple(cands), doc)
+
+
+def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm: str, plots: bool,
+            progress: bool, t_start: float):
+    """The body of :func:`run`, assembling the run in ``tmp`` and publishing it."""
+    from sim.cli import optimization_report, run_search
 
     res, t_search = run_search(sc, seed, algorithm, progress=progress)
     search_doc = optimization_report(sc, res, seed, t_search)
     xs = candidates_from_history(sc.problem, res.history)
-    if not xs and res.feasible:
+    if not xs:
+        # nothing feasible: replay the search's best anyway, so the failure can be inspected
         xs = [res.x]
     t0 = time.perf_counter()
     cands = _replay_candidates(sc, xs)
@@ -214,52 +238,48 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
                  "validation": prep.to_dict()}
     t_validate = time.perf_counter() - t0
 
-    shown = chosen or (min(cands, key=lambda c: c.f) if cands else None)
-    tmp = staging_folder(out, stem)
-    try:
-        (tmp / "scenario.toml").write_text(to_toml(sc.resolved), encoding="utf-8")
+    replayed = [c for c in cands if c.report is not None]
+    shown = chosen or (min(replayed, key=lambda c: c.f) if replayed else None)
+    (tmp / "scenario.toml").write_text(to_toml(sc.resolved), encoding="utf-8")
+    t0 = time.perf_counter()
+    if shown is not None:
+        from sim.recording import write_recording
+
+        write_recording(tmp / "recording.rrd", sc, shown.report.replay, res.history,
+                        [c.row() for c in cands])
+    t_record = time.perf_counter() - t0
+    t_plots = 0.0
+    if plots and shown is not None:
+        from sim.plots import write_plots
+
         t0 = time.perf_counter()
-        if shown is not None:
-            from sim.recording import write_recording
+        write_plots(tmp, sc, shown.report.replay, res.history)
+        t_plots = time.perf_counter() - t0
+    doc = {
+        "passed": chosen is not None,
+        "scenario": sc.name,
+        "seed": seed,
+        "algorithm": res.algorithm,
+        "x": chosen.x if chosen else None,
+        "f": chosen.f if chosen else None,
+        "cycle_time": chosen.cycle_time if chosen else None,
+        "validation": shown.report.to_dict() if shown else None,
+        "candidates": [c.row() for c in cands],
+        "search": {k: v for k, v in search_doc.items() if k != "history"},
+        "history": search_doc["history"],
+        "paper": paper,
+        "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
+                      "plots": t_plots, "total": time.perf_counter() - t_start},
+        "versions": versions(),
+        "reasons": [] if chosen else
+        (["the search found no feasible cycle"] if not any(c.feasible for c in cands) else [])
+        + [f"candidate {c.index}: {r}" for c in cands for r in c.reasons],
+    }
+    from sim.cli import dumps
 
-            write_recording(tmp / "recording.rrd", sc, shown.report.replay, res.history,
-                            [c.row() for c in cands])
-        t_record = time.perf_counter() - t0
-        t_plots = 0.0
-        if plots and shown is not None:
-            from sim.plots import write_plots
-
-            t0 = time.perf_counter()
-            write_plots(tmp, sc, shown.report.replay, res.history)
-            t_plots = time.perf_counter() - t0
-        doc = {
-            "passed": chosen is not None,
-            "scenario": sc.name,
-            "seed": seed,
-            "algorithm": res.algorithm,
-            "x": chosen.x if chosen else None,
-            "f": chosen.f if chosen else None,
-            "cycle_time": chosen.cycle_time if chosen else None,
-            "validation": shown.report.to_dict() if shown else None,
-            "candidates": [c.row() for c in cands],
-            "search": {k: v for k, v in search_doc.items() if k != "history"},
-            "history": search_doc["history"],
-            "paper": paper,
-            "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
-                          "plots": t_plots, "total": time.perf_counter() - t_start},
-            "versions": versions(),
-            "reasons": [] if chosen else
-            [f"candidate {c.index}: {r}" for c in cands for r in c.reasons] or ["the search found no feasible cycle"],
-        }
-        from sim.cli import dumps
-
-        (tmp / "result.json").write_text(dumps(doc) + "\n", encoding="utf-8")
-        folder = _publish(tmp, out, stem)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    doc["folder"] = str(folder)
-    return RunResult(folder, chosen, tuple(cands), doc)
+    (tmp / "result.json").write_text(dumps(doc) + "\n", encoding="utf-8")
+    folder = _publish(tmp, out, stem)
+    return folder, chosen, cands, doc
 
 
 def format_summary(sc: Scenario, r: RunResult) -> str:
@@ -286,12 +306,18 @@ def format_summary(sc: Scenario, r: RunResult) -> str:
         lines.append("validation checks (value / threshold):")
         for ch in v["checks"]:
             thr = "" if ch["threshold"] is None else f" / {ch['threshold']:.4g}"
-            lines.append(f"  {'ok  ' if ch['passed'] else 'FAIL'} {ch['check']:<17} {ch['value']:.6g}{thr}"
+            val = "–" if ch["value"] is None else f"{ch['value']:.6g}"
+            lines.append(f"  {'ok  ' if ch['passed'] else 'FAIL'} {ch['check']:<17} {val}{thr}"
                          f"  {ch['detail']}")
     t = d["timings_s"]
     lines.append(f"time: search {t['search']:.2f} s, validation {t['validation']:.2f} s, "
                  f"recording {t['recording']:.2f} s, total {t['total']:.2f} s")
     lines.append(f"run folder: {r.folder}")
     lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: rerun {r.folder / 'recording.rrd'})")
-    lines.append("verdict: " + ("passed" if r.chosen is not None else "FAILED: no candidate passed validation"))
+    if r.chosen is not None:
+        lines.append("verdict: passed")
+    elif d["reasons"] and d["reasons"][0] == "the search found no feasible cycle":
+        lines.append("verdict: FAILED: the search found no feasible cycle (its best is replayed above)")
+    else:
+        lines.append("verdict: FAILED: no candidate passed validation")
     return "\n".join(lines)

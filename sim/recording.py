@@ -419,9 +419,9 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
       replay: a :class:`sim.replay.Replay` (or an object with the same attributes): ``time``
         (n,) [s], ``q_plan``/``q_sim`` (n, 3) [rad], ``qd_plan``/``qd_sim`` (n, 3) [rad/s],
         ``tau_ff``/``tau_cmd``/``tau_applied``/``tau_required`` (n, 3) [N·m], ``ee_plan``/``ee_sim``
-        (n, 3) [m], ``torque_limit`` (3,) [N·m], ``cycle_time`` [s], ``x`` (6,) [rad/s, s].
+        (n, 3) [m], ``torque_limit`` (3,) [N·m], ``cycle_time`` [s], ``x`` (d,), d = 6 or 12 [rad/s, s].
       history: the search's IterLog entries, in order (may be empty).
-      candidates: dicts with ``index`` (int), ``x`` (6,) [rad/s, s], ``f``, ``cycle_time`` [s],
+      candidates: dicts with ``index`` (int), ``x`` (d,) [rad/s, s], ``f``, ``cycle_time`` [s],
         ``feasible`` (bool, the analytic verdict), ``passed`` (bool, the replay's verdict) and
         ``reasons`` (list of str).
       recording_id: the Rerun recording id; None lets Rerun draw a random one.

@@ -30,11 +30,22 @@ from optimizer.scenario import Scenario
 
 from .model import _without_contacts, build_model
 
-__all__ = ["PAPER_X", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
+__all__ = ["PAPER_X", "default_x", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
            "random_states", "mujoco_terms", "regress"]
 
 #: The paper's published optimum x* (eq. 18, spec §7): v [rad/s], t [s].
 PAPER_X = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+
+
+def default_x(problem) -> np.ndarray:
+    """The cycle regressed when none is named: the paper's x* where it fits the problem (6
+    numbers, a cycle within the replay's horizon), else a synchronised motion of this problem
+    (every joint starts at 0 and ends together, halfway between its shortest cycle and the cap)."""
+    from optimizer.search import slack_map, synchronised_seeds
+
+    if problem.dim == 6 and problem.timing(PAPER_X[None]).cycle_time[0] <= 2.0 * problem.cycle_cap:
+        return PAPER_X
+    return slack_map(problem)(synchronised_seeds(problem, 3)[1:2])[0]
 
 #: Default tolerance on torques [N·m]: both sides are exact, so only round-off separates them.
 TORQUE_TOLERANCE = 1e-9
@@ -97,7 +108,7 @@ class RegressionReport:
     """Analytic model against MuJoCo.
 
     Attributes:
-      x: (6,) the decision vector whose trajectory was compared.
+      x: (d,) the decision vector (d = 6, or 12 with a free shape) whose trajectory was compared.
       seed, samples: the random states' seed and count.
       trajectory, random: name -> Comparison ("torque", "bias", "gravity", "mass_matrix").
       tolerance: torque tolerance [N·m].  mass_tolerance: mass-matrix tolerance [kg·m²].
@@ -206,7 +217,7 @@ def regress(scenario: Scenario, x=PAPER_X, samples: int = 1000, seed: int = 0,
 
     Args:
       scenario: gives the arm, the task and the validation time step.
-      x: (6,) decision vector (v [rad/s], t [s]) whose trajectory is sampled every
+      x: (d,) decision vector (v [rad/s], t [s], and t_a, t_z [s] with a free shape) sampled every
         ``scenario.validation.timestep`` from 0 to t_k.
       samples: number of random states (>= 0).  seed: their seed.
       tolerance: largest torque difference accepted [N·m].

@@ -159,7 +159,7 @@ class Replay:
     last sample's torques are those the controller would command next).
 
     Attributes:
-      x: (6,) the decision vector [rad/s, s].
+      x: (d,) the decision vector, d = 6 or 12 with a free shape [rad/s, s].
       time: (n,) step times j·timestep [s].
       cycle_time: t_k [s].  end_index: first sample at or after t_k.
       timestep: [s].  open_loop: feed-forward only.  plant: the simulated robot.
@@ -224,6 +224,9 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
     if x.shape != (pr.dim,) or not np.all(np.isfinite(x)):
         names = "v1, v2, v3, t1, t2, t3" + (", ta1, ta2, ta3, tz1, tz2, tz3" if pr.dim == 12 else "")
         raise ValueError(f"x: expected {pr.dim} finite numbers {names}, got {x.tolist()}")
+    if np.any(x[3:6] < 0):
+        raise ValueError(f"x: start times must be >= 0 (the replay starts at rest at A at t = 0), "
+                         f"got {x[3:6].tolist()}")
     tk = float(pr.timing(x[None, :]).cycle_time[0])
     if not math.isfinite(tk):
         raise ValueError("x: every joint that moves needs a positive velocity")
@@ -250,7 +253,8 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
 
     Args:
       scenario: the problem (arm, task, limits) and the [validation] settings.
-      x: (6,) decision vector (v1, v2, v3 [rad/s], t1, t2, t3 [s]).
+      x: (d,) decision vector (v1, v2, v3 [rad/s], t1, t2, t3 [s], and with a free shape
+        t_a1..3, t_z1..3 [s]).
       open_loop: send the analytic feed-forward alone (a diagnostic), without PD feedback.
       plant: the robot simulated; None is the scenario's own arm with no damping, friction or
         armature (from the scenario's MJCF if it names one). The controller always uses the

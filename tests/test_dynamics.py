@@ -17,7 +17,7 @@ _ENERGY_TOL = 1e-7  # W of ~100 W: O(h²·d³E/dt³) truncation, larger next to 
 _ROUNDOFF = 1e-12  # N·m
 
 RNG_ARM = ArmParams(lengths=(0.3, 0.8, 0.6), masses=(1.0, 2.0, 1.5), com=(0.1, 0.3, 0.25),
-                    inertia=((0.02, 0.02, 0.03), (0.12, 0.1, 0.01), (0.05, 0.07, 0.004)),
+                    inertia=((0.02, 0.02, 0.03), (0.10, 0.12, 0.03), (0.05, 0.052, 0.004)),
                     payload=0.7, gravity=9.81)
 
 

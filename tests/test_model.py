@@ -128,10 +128,10 @@ def test_build_model_applies_plant_effects_and_moves_the_geometry():
         params_from_model(m)
 
 
-def test_build_model_reports_what_mujoco_refuses():
-    bad = PAPER_ARM.replace(inertia=((0.05, 0.03, 0.05), (1.0, 0.1, 0.1), (0.1, 0.1, 0.002)))
-    with pytest.raises(ValueError, match=r"^build_model: MuJoCo refuses the arm: Error: inertia must satisfy A \+ B >= C"):
-        build_model(bad)
+def test_an_inertia_mujoco_would_refuse_is_rejected_first():
+    """MuJoCo refuses an inertia that breaks A + B >= C; ArmParams says so before, by field."""
+    with pytest.raises(ValueError, match=re.escape("inertia: link 2's diagonal (1, 0.1, 0.1) is not a rigid body's")):
+        PAPER_ARM.replace(inertia=((0.05, 0.03, 0.05), (1.0, 0.1, 0.1), (0.1, 0.1, 0.002)))
     with pytest.raises(ValueError, match=re.escape("torque_limit: expected positive values, got (10, 0, 30)")):
         build_model(PAPER_ARM, (10.0, 0.0, 30.0))
 
@@ -230,3 +230,13 @@ def test_scenario_takes_the_torque_limits_of_its_mjcf(tmp_path):
         load_scenario(str(sc_file))
     assert str(e.value) == ("limits.torque: [10.0, 50.0, 30.0] differs from the motor ranges "
                             "[10.0, 50.0, 25.0] of robot.mjcf")
+
+
+def test_dm_control_loads_the_same_arm():
+    """Users of dm_control get the same robot: its PyMJCF loader and Physics read assets/arm.xml."""
+    from dm_control import mjcf
+
+    physics = mjcf.Physics.from_mjcf_model(mjcf.from_path(str(ARM_XML)))
+    assert params_from_model(physics.model.ptr) == PAPER_ARM
+    physics.step()
+    assert physics.data.ptr.warning.number.sum() == 0

@@ -150,3 +150,33 @@ def test_candidates_are_distinct_and_sorted():
     for i in range(len(xs)):
         for j in range(i):
             assert np.max(np.abs(xs[i] - xs[j]) / (hi - lo)) > pipeline.DISTINCT
+
+
+def test_no_feasible_cycle_exits_1_with_a_complete_folder(tmp_path):
+    """Joint 2 cannot hold the arm with 20 N·m: the search finds nothing feasible."""
+    f = tmp_path / "weak.toml"
+    f.write_text('name = "weak"\n[limits]\ntorque = [10.0, 20.0, 30.0]\n[search]\nmax_evaluations = 500\n')
+    out = tmp_path / "runs"
+    r = _cli("run", str(f), "--out", str(out), "--json")
+    assert r.returncode == 1, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["reasons"][0] == "the search found no feasible cycle"
+    assert not doc["passed"] and not doc["candidates"][0]["feasible"]
+    (folder,) = list(out.iterdir())
+    assert sorted(p.name for p in folder.iterdir()) == ["recording.rrd", "result.json", "scenario.toml"]
+
+
+def test_sigterm_leaves_no_folder(tmp_path):
+    import signal
+    import time
+
+    env = dict(os.environ, MUJOCO_GL="egl")
+    p = subprocess.Popen([sys.executable, "-m", "sim.cli", "run", "--out", str(tmp_path)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 60
+    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the staging folder
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert list(tmp_path.iterdir()) == []

@@ -201,7 +201,7 @@ def test_contacts_are_reported_and_fail_on_request():
 
 
 def test_divergence_is_caught():
-    sc = loads("[limits]\ntorque = 1e12\n[validation]\nkp = 1e9\n")  # unstable gains, no clamp
+    sc = loads("[limits]\ntorque = 1e9\n[validation]\nkp = 1e9\n")  # unstable gains, no clamp
     r = validate(sc, X_FEASIBLE)
     sim = r.check(Check.SIMULATION)
     assert not sim.passed

@@ -59,3 +59,18 @@ def test_loader_never_raises_anything_else(keys, data):
     else:
         assert isinstance(sc, Scenario)
         assert loads(to_toml(sc.resolved)).resolved == sc.resolved
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=64), st.text(max_size=200))
+def test_any_name_and_description_survive_the_resolved_copy(name, description):
+    """The resolved scenario.toml of a run reloads whatever text the names hold."""
+    import json as _json
+
+    text = f"name = {_json.dumps(name)}\ndescription = {_json.dumps(description)}\n"
+    try:
+        sc = loads(text)
+    except ScenarioError:  # e.g. a lone surrogate, which TOML cannot hold
+        return
+    again = loads(to_toml(sc.resolved))
+    assert (again.name, again.description) == (name, description)
