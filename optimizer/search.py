@@ -35,6 +35,13 @@ def search_box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def _slack(problem: Problem, p: np.ndarray) -> np.ndarray:
+    """(n, 3) latest start of each joint for the velocities (and shape) of p [s], >= 0."""
+    zero_t = p.copy()
+    zero_t[:, 3:6] = 0.0
+    return np.maximum(problem.timing(zero_t).t_max, 0.0)
+
+
 def slack_map(problem: Problem):
     """The map z = (v, u, [t_a, t_z]) -> x with t_i = u_i·max(t_max,i, 0), for (n, d) arrays.
 
@@ -45,11 +52,8 @@ def slack_map(problem: Problem):
 
     def to_x(z):
         z = np.asarray(z, dtype=float)
-        zero_t = z.copy()
-        zero_t[:, 3:6] = 0.0
-        slack = np.maximum(problem.timing(zero_t).t_max, 0.0)
         x = z.copy()
-        x[:, 3:6] = z[:, 3:6] * slack
+        x[:, 3:6] = z[:, 3:6] * _slack(problem, z)
         return x
 
     return to_x
@@ -61,9 +65,7 @@ def slack_unmap(problem: Problem):
 
     def to_z(x):
         x = np.asarray(x, dtype=float)
-        zero_t = x.copy()
-        zero_t[:, 3:6] = 0.0
-        slack = np.maximum(problem.timing(zero_t).t_max, 0.0)
+        slack = _slack(problem, x)
         z = x.copy()
         with np.errstate(divide="ignore", invalid="ignore"):
             z[:, 3:6] = np.where(slack > 0, np.clip(x[:, 3:6] / slack, 0.0, 1.0), 0.0)
