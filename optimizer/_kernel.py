@@ -186,6 +186,40 @@ def cycle_end(xp, s, ta, tz, models):
     return t_end
 
 
+@numba.njit(cache=True)  # no fastmath: the order of the sum must not depend on alignment
+def _simpson_of_squares(a, h):
+    """Composite Simpson's rule of a² over equal intervals h, len(a) odd.
+
+    The sum runs in four fixed interleaved partial sums, so it is the same bit for bit however
+    the array is aligned in memory (a vectorised reduction under fastmath is not).
+    """
+    m = a.shape[0]
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    i = 1
+    while i + 3 < m - 1:
+        s0 += a[i] * a[i]
+        s1 += a[i + 1] * a[i + 1]
+        s2 += a[i + 2] * a[i + 2]
+        s3 += a[i + 3] * a[i + 3]
+        i += 4
+    while i < m - 1:  # the rest, in order; odd i carry weight 4, even i weight 2
+        if (i - 1) % 4 == 0:
+            s0 += a[i] * a[i]
+        elif (i - 1) % 4 == 1:
+            s1 += a[i] * a[i]
+        elif (i - 1) % 4 == 2:
+            s2 += a[i] * a[i]
+        else:
+            s3 += a[i] * a[i]
+        i += 1
+    # partial sums 0 and 2 hold the odd samples (weight 4), 1 and 3 the even ones (weight 2)
+    inner = 4.0 * (s0 + s2) + 2.0 * (s1 + s3)
+    return (a[0] * a[0] + inner + a[m - 1] * a[m - 1]) * h / 3.0
+
+
 def _evaluate_swarm(x, qa, s, ta, tz, models, k, dt, horizon, refine_from,
                     out_p, out_peak, out_tpeak, out_speak):
     """Fill the cost integrals and the peak torques of a swarm.
@@ -223,26 +257,14 @@ def _evaluate_swarm(x, qa, s, ta, tz, models, k, dt, horizon, refine_from,
             trig[2, i] = math.sin(buf[6, i])
             trig[3, i] = math.cos(buf[6, i])
         mag = np.empty((3, m))
-        acc0 = 0.0
-        acc1 = 0.0
-        acc2 = 0.0
         for i in range(m):
             t1, t2, t3 = _torque(k, trig[0, i], trig[1, i], trig[2, i], trig[3, i],
                                  buf[1, i], buf[4, i], buf[7, i], buf[2, i], buf[5, i], buf[8, i])
-            wgt = 2.0 + 2.0 * (i & 1)
-            acc0 += wgt * t1 * t1
-            acc1 += wgt * t2 * t2
-            acc2 += wgt * t3 * t3
             mag[0, i] = abs(t1)
             mag[1, i] = abs(t2)
             mag[2, i] = abs(t3)
-        # Simpson: weights 1, 4, 2, ..., 4, 1; the loop gave the two ends 2.
-        acc0 -= mag[0, 0] ** 2 + mag[0, m - 1] ** 2
-        acc1 -= mag[1, 0] ** 2 + mag[1, m - 1] ** 2
-        acc2 -= mag[2, 0] ** 2 + mag[2, m - 1] ** 2
-        out_p[ip, 0] = acc0 * h / 3.0
-        out_p[ip, 1] = acc1 * h / 3.0
-        out_p[ip, 2] = acc2 * h / 3.0
+        for j in range(3):
+            out_p[ip, j] = _simpson_of_squares(mag[j], h)
         for j in range(3):
             pk = 0.0
             tpk = 0.0

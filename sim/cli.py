@@ -461,8 +461,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _terminate(signum, frame):  # SIGTERM (e.g. a cancelled CI job): unwind like Ctrl-C
-    raise KeyboardInterrupt
+def _terminate(signum, frame):
+    """SIGTERM (e.g. a cancelled CI job): remove any unfinished run folder and exit at once.
+
+    Raising an exception here instead could be swallowed when the signal lands inside a
+    callback from compiled code, and the run would go on.
+    """
+    import os
+
+    from sim.pipeline import remove_staging
+
+    remove_staging()
+    print("workcycle: terminated", file=sys.stderr, flush=True)
+    os._exit(128 + signum)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -146,12 +146,24 @@ def prepare_out(out) -> Path:
     return out
 
 
+#: Staging folders of this process not yet published; a termination signal removes them.
+STAGING: set[Path] = set()
+
+
 def staging_folder(parent: Path, stem: str) -> Path:
     """Create the temporary folder a run is assembled in, hidden in parent; :func:`_publish`
     renames it when complete (remove it on failure)."""
     tmp = parent / f".tmp-{stem}-{secrets.token_hex(4)}"
     tmp.mkdir()
+    STAGING.add(tmp)
     return tmp
+
+
+def remove_staging() -> None:
+    """Remove every staging folder of this process (on a termination signal)."""
+    for tmp in list(STAGING):
+        shutil.rmtree(tmp, ignore_errors=True)
+        STAGING.discard(tmp)
 
 
 def _publish(tmp: Path, parent: Path, stem: str) -> Path:
@@ -166,6 +178,7 @@ def _publish(tmp: Path, parent: Path, stem: str) -> Path:
             if final.exists():
                 continue
             raise
+        STAGING.discard(tmp)
         return final
     raise RuntimeError(f"no free run folder name for {stem}")  # pragma: no cover
 

@@ -178,5 +178,6 @@ def test_sigterm_leaves_no_folder(tmp_path):
         time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err
+    assert p.returncode == 128 + signal.SIGTERM, err
+    assert err.endswith("workcycle: terminated\n")
     assert list(tmp_path.iterdir()) == []
