@@ -1,11 +1,13 @@
-"""The work-cycle objective (eqs. (3), (15), (16)), its 18 constraints (10), (11) and the
-paper's penalty (12)-(14), (17), evaluated for a whole swarm in one call.
+"""The work-cycle objective (eqs. (3), (15), (16)) and its constraints σ(x) <= 0 (eqs. (10),
+(11): the paper's 18, and 15 more when the profile's shape is free), evaluated for a whole
+swarm in one call. The paper's penalty (12)-(14) that turns σ into a cost is in
+:mod:`optimizer.pso`.
 
 Integration rule: each particle's cycle [0, t_k] is split into N = 2·⌈t_k / (2·dt)⌉ equal
 intervals (h = t_k / N <= dt) and ∫ M_i² dt is taken with composite Simpson's rule, so the
 integral ends exactly at t_k. At the paper's x* this gives 4767.12, the exact integral (the
-paper's fixed-step value is 4765.15). A cycle longer than ``horizon`` (twice the cycle-time cap
-by default; it is infeasible by eq. 11 anyway) is integrated up to the horizon only.
+paper's fixed-step value is 4765.15). A cycle longer than ``horizon`` (twice the cycle-time cap;
+it is infeasible by eq. 11 anyway) is integrated up to the horizon only.
 
 Torque peaks are continuous-time: see :mod:`optimizer._kernel`. A result called feasible here
 keeps |M_i| <= M_max,i at every instant of the planned motion, not only at the samples.
@@ -20,10 +22,10 @@ import numpy as np
 
 from . import _kernel
 from .params import ArmParams, dynamics_coefficients
-from .profile import (MODELS, SCURVE, TRAPEZOID, Timing, duration, model_ids, peak_jerk,
-                      timing, trajectory)
+from .profile import (MODELS, SCURVE, TRAPEZOID, Timing, duration, has_cruise, model_ids,
+                      peak_jerk, timing, trajectory)
 
-__all__ = ["Problem", "Evaluation", "constraint_names", "penalty", "paper_h", "REFINE_MARGIN"]
+__all__ = ["Problem", "Evaluation", "constraint_names", "REFINE_MARGIN"]
 
 #: In the swarm evaluation, peaks of joints whose sampled peak is below (1 − REFINE_MARGIN)·M_max
 #: are left at their sampled value: the continuous peak exceeds the sampled one by far less
@@ -63,28 +65,6 @@ def constraint_names(shape_free: bool = False) -> tuple[str, ...]:
 CONSTRAINTS = constraint_names()
 #: The constraints of a problem whose profile shape is free (x of 12 dimensions).
 CONSTRAINTS_FREE = constraint_names(shape_free=True)
-
-
-def paper_h(n) -> np.ndarray:
-    """The paper's penalty schedule h(n) = n·√n, eq. (14); n is the iteration number (>= 1)."""
-    n = np.asarray(n, dtype=float)
-    return n * np.sqrt(n)
-
-
-def penalty(sigma, n, alpha: float = 100.0, weights=None) -> np.ndarray:
-    """The paper's penalty F = α·h(n)·Σ_k p_k·max(σ_k, 0), eq. (13).
-
-    Args:
-      sigma: (..., 18) constraint values, feasible where <= 0 [mixed units: rad/s, s, N·m].
-      n: iteration number (>= 1).
-      alpha: α, the overall penalty factor.
-      weights: (18,) p_k, 1 by default.
-    Returns:
-      (...,) penalty values.
-    """
-    sigma = np.asarray(sigma, dtype=float)
-    p = np.ones(sigma.shape[-1]) if weights is None else np.asarray(weights, dtype=float)
-    return alpha * paper_h(n) * np.sum(p * np.maximum(sigma, 0.0), axis=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,6 +186,8 @@ class Problem:
         object.__setattr__(self, "_models", models)
         object.__setattr__(self, "shape_free", bool(self.shape_free))
         for j, m in enumerate(models):
+            if self.shape_free:  # t_accel and t_const are then only a starting shape
+                break
             if m == SCURVE and self.t_accel[j] <= 0:
                 raise ValueError(f"t_accel: joint {j + 1} is an S-curve, whose t_a must be > 0")
             if m == TRAPEZOID and self.t_const[j] <= 0:
@@ -355,7 +337,7 @@ class Problem:
         v, t0 = x[:, :3], x[:, 3:6]
         sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]
         # A joint with no path, or a model with no cruise, has no cruise to keep positive.
-        no_cruise = (self.path == 0.0) | ~np.isin(self._models, (SCURVE, TRAPEZOID))
+        no_cruise = (self.path == 0.0) | ~np.array([has_cruise(int(m)) for m in self._models])
         sigma[5] = np.where(no_cruise, 0.0, sigma[5])
         if self.shape_free:
             ta_x, tz_x = x[:, 6:9], x[:, 9:12]

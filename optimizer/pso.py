@@ -14,9 +14,9 @@ Two algorithms:
     every iteration the bests are compared with the current particles under the *current*
     h(n), so the comparison is always between like quantities.
 * :func:`default_pso` is the product's search, built to find the better basin reliably:
-  feasibility-first comparison (Deb's rules: feasible beats infeasible, less violation beats more,
-  then lower f), positions kept in the box, a swarm restarted around the best when it
-  stagnates, and a final local polish that walks the best point onto the active constraint.
+  independent runs, each a short feasibility-first swarm (Deb's rules: feasible beats
+  infeasible, less violation beats more, then lower f; positions kept in the box) followed by
+  a CMA-ES polish, until the best stops improving or the budget is spent.
 
 Both take a ``numpy.random.Generator``, return their full history and stop for a stated reason.
 """
@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["Status", "IterLog", "PSOResult", "PaperSettings", "DefaultSettings", "paper_pso",
-           "default_pso", "better"]
+           "default_pso", "better", "paper_h", "paper_penalty"]
 
 Objective = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -61,7 +61,8 @@ class IterLog:
       best_penalty: the paper's penalty F of the best point at this iteration (0 for default).
       spread: mean over dimensions of the swarm's standard deviation, as a fraction of the
         search box's width.
-      phase: which stage produced the entry ("swarm", "restart", "polish").
+      phase: which stage produced the entry ("swarm" or "polish"; during a polish, spread is
+        that of its sample population).
     """
 
     iteration: int
@@ -175,8 +176,26 @@ class PaperSettings:
     penalty_weights: tuple[float, ...] | None = None
 
 
-def _paper_penalty(sigma, n, alpha, p):
-    return alpha * n * np.sqrt(n) * np.sum(p * np.maximum(sigma, 0.0), axis=-1)
+def paper_h(n) -> np.ndarray:
+    """The paper's penalty schedule h(n) = n·√n, eq. (14); n is the iteration number (>= 1)."""
+    n = np.asarray(n, dtype=float)
+    return n * np.sqrt(n)
+
+
+def paper_penalty(sigma, n, alpha: float = 100.0, weights=None) -> np.ndarray:
+    """The paper's penalty F = α·h(n)·Σ_k p_k·max(σ_k, 0), eq. (13).
+
+    Args:
+      sigma: (..., m) constraint values, feasible where <= 0 (their own units).
+      n: iteration number (>= 1).
+      alpha: α, the overall penalty factor.
+      weights: (m,) p_k, 1 by default.
+    Returns:
+      (...,) penalty values.
+    """
+    sigma = np.asarray(sigma, dtype=float)
+    p = np.ones(sigma.shape[-1]) if weights is None else np.asarray(weights, dtype=float)
+    return alpha * paper_h(n) * np.sum(p * np.maximum(sigma, 0.0), axis=-1)
 
 
 def paper_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
@@ -211,9 +230,9 @@ def paper_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
     status = Status.ITERATIONS
     n = 1
     while True:
-        pb_fit = pb_f + _paper_penalty(pb_s, n, s.alpha, p_w)
+        pb_fit = pb_f + paper_penalty(pb_s, n, s.alpha, p_w)
         if n > 1:
-            fit = f + _paper_penalty(sigma, n, s.alpha, p_w)
+            fit = f + paper_penalty(sigma, n, s.alpha, p_w)
             take = fit < pb_fit
             pb_x[take], pb_f[take], pb_s[take], pb_fit[take] = x[take], f[take], sigma[take], fit[take]
         g = int(np.argmin(pb_fit))
@@ -239,7 +258,7 @@ def paper_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
         x = x + vel
         f, sigma = evaluate(x)
         evals += n_p
-    g = int(np.argmin(pb_f + _paper_penalty(pb_s, n, s.alpha, p_w)))
+    g = int(np.argmin(pb_f + paper_penalty(pb_s, n, s.alpha, p_w)))
     return PSOResult(pb_x[g].copy(), float(pb_f[g]), pb_s[g].copy(), bool(np.all(pb_s[g] <= 0)),
                      evals, n, status, tuple(history), "paper")
 
@@ -281,12 +300,17 @@ class DefaultSettings:
     violation_scale: tuple[float, ...] | None = None
 
 
+class _IterationLimit(Exception):
+    """Raised by _Counter.log when the iteration limit is reached, to end the search there."""
+
+
 class _Counter:
     """Counts evaluations and keeps the history of a default search."""
 
-    def __init__(self, evaluate, scale, lo, hi, callback=None):
-        self.evaluate, self.scale, self.lo, self.hi = evaluate, scale, lo, hi
+    def __init__(self, evaluate, scale, callback=None, max_iterations: int | None = None):
+        self.evaluate, self.scale = evaluate, scale
         self.callback = callback
+        self.max_iterations = max_iterations
         self.evals = 0
         self.iteration = 0
         self.history: list[IterLog] = []
@@ -310,9 +334,11 @@ class _Counter:
                                     0.0, spread, phase))
         if self.callback is not None:
             self.callback(self.history[-1])
+        if self.max_iterations is not None and self.iteration >= self.max_iterations:
+            raise _IterationLimit
 
 
-def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init) -> None:
+def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init) -> np.ndarray:
     """One feasibility-first swarm: positions stay in the box, bests by Deb's rule."""
     n_p, d = s.particles, lo.size
     vmax = np.maximum((hi - lo) * s.step_fraction, 1e-300)
@@ -389,7 +415,7 @@ def _cma_polish(run: _Counter, start, lo, hi, rng, budget: int, sigma0: float) -
                + cmu * (ysel.T * w) @ ysel)
         cov = (cov + cov.T) / 2
         sigma *= np.exp((cs / damps) * (np.linalg.norm(ps) / chin - 1))
-        run.log("polish", float(sigma))
+        run.log("polish", _spread(lo + cand_n * width, lo, hi))
 
 
 def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
@@ -419,7 +445,7 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
         raise ValueError(f"max_evaluations: the default search needs at least two swarms' worth "
                          f"({2 * s.particles} for {s.particles} particles), got {s.max_evaluations}")
     scale = None if s.violation_scale is None else np.asarray(s.violation_scale, dtype=float)
-    run = _Counter(evaluate, scale, lo, hi, callback)
+    run = _Counter(evaluate, scale, callback, s.iterations)
     stale = 0
     status = Status.EVALUATIONS
     while True:
@@ -432,8 +458,13 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
             break
         before = run.best
         budget = min(s.run_evaluations, left)
-        start = _swarm_run(run, lo, hi, rng, s, int(budget * s.swarm_fraction), init)
-        _cma_polish(run, start, lo, hi, rng, budget - int(budget * s.swarm_fraction), s.polish_sigma)
+        try:
+            start = _swarm_run(run, lo, hi, rng, s, int(budget * s.swarm_fraction), init)
+            _cma_polish(run, start, lo, hi, rng, budget - int(budget * s.swarm_fraction),
+                        s.polish_sigma)
+        except _IterationLimit:
+            status = Status.ITERATIONS
+            break
         if before is not None and not (
             run.best[3] < before[3] or before[1] - run.best[1] > s.tolerance * abs(before[1])
         ):

@@ -74,10 +74,6 @@ def dumps(obj) -> str:
     return json.dumps(obj, default=_json_default, indent=2, allow_nan=False)
 
 
-def _finite(v):
-    return v if (isinstance(v, float) and math.isfinite(v)) or not isinstance(v, float) else None
-
-
 # -- evaluate ---------------------------------------------------------------------------------
 def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
     """Everything `workcycle evaluate` reports about one decision vector."""
@@ -311,7 +307,7 @@ def cmd_regress(args) -> int:
     from sim.regress import default_x, format_regression, regress
 
     sc = load_scenario(args.scenario)
-    x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc.problem)
+    x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc)
     try:
         r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
                     mass_tolerance=args.mass_tolerance)
@@ -408,10 +404,12 @@ def cmd_run(args) -> int:
     sc = load_scenario(args.scenario)
     seed = sc.seed if args.seed is None else args.seed
     if args.plots:
+        from sim.plots import MISSING_MATPLOTLIB
+
         try:
             import matplotlib  # noqa: F401
         except ImportError:
-            raise UsageError("--plots: needs matplotlib; install workcycle[plots]") from None
+            raise UsageError(MISSING_MATPLOTLIB) from None
     try:
         r = pipeline.run(sc, seed, Path(args.out), algorithm=args.algorithm, plots=args.plots,
                          progress=not args.json and sys.stderr.isatty())

@@ -271,7 +271,8 @@ def sweep(sc: Scenario, seed: int, points: int = POINTS, point_evaluations: int 
 
     Args:
       sc: the scenario.  seed: numpy.random.default_rng(seed) is spawned into one generator for
-        the anchor and one per cap (by cap, so a result does not depend on which caps ran).
+        the anchor and one per cap. Each cap's search also starts from the cheapest cycles of
+        the longer caps, so its result depends on theirs.
       points: number of caps, >= 2.
       point_evaluations: budget of each cap's search (at most the scenario's).
       log: called with a line of text after each search, or None.

@@ -304,7 +304,9 @@ def format_summary(sc: Scenario, r: RunResult) -> str:
         lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
     if r.chosen is not None:
         c = r.chosen
-        lines.append("chosen x = " + ",".join(f"{a:.6g}" for a in c.x) + "   (v [rad/s], t [s])")
+        from sim.cli import X_FORMS
+
+        lines.append("chosen x = " + ",".join(f"{a:.6g}" for a in c.x) + f"   ({X_FORMS[len(c.x)]} [rad/s, s])")
         lines.append(f"chosen f = {c.f:.2f}, t_k = {c.cycle_time:.3f} s")
     if d["paper"]:
         p = d["paper"]

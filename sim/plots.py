@@ -171,7 +171,7 @@ def _convergence(history: Sequence[IterLog], title):
                 ax.axvline(it[k], color="0.85", lw=0.6, zorder=0)
     for ax in (ax_f, ax_p, ax_s):
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Search convergence — {title}" + (" (grey lines: polish/restart phases start)"
+    fig.suptitle(f"Search convergence — {title}" + (" (grey lines: polish phases start)"
                                                     if any(p != "swarm" for p in phases) else ""))
     return fig
 

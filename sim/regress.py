@@ -29,23 +29,28 @@ from optimizer.dynamics import bias_forces, gravity_torque, inverse_dynamics, ma
 from optimizer.scenario import Scenario
 
 from .model import _without_contacts, build_model
+from .pipeline import PAPER_RESULT
 
 __all__ = ["PAPER_X", "default_x", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
            "random_states", "mujoco_terms", "regress"]
 
 #: The paper's published optimum x* (eq. 18, spec §7): v [rad/s], t [s].
-PAPER_X = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+PAPER_X = np.array(PAPER_RESULT["x"])
 
 
-def default_x(problem) -> np.ndarray:
-    """The cycle regressed when none is named: the paper's x* where it fits the problem (6
-    numbers, a cycle within the replay's horizon), else a synchronised motion of this problem
-    (every joint starts at 0 and ends together, halfway between its shortest cycle and the cap)."""
+def default_x(scenario) -> np.ndarray:
+    """The cycle regressed when none is named: the paper's x* where it fits the scenario (6
+    numbers, a cycle that ends, settling included, within the replay's horizon), else the
+    shortest synchronised motion of the problem (every joint starts at 0, all end together)."""
     from optimizer.search import slack_map, synchronised_seeds
 
-    if problem.dim == 6 and problem.timing(PAPER_X[None]).cycle_time[0] <= 2.0 * problem.cycle_cap:
-        return PAPER_X
-    return slack_map(problem)(synchronised_seeds(problem, 3)[1:2])[0]
+    pr = scenario.problem
+    if pr.dim == 6:
+        tk = pr.timing(PAPER_X[None]).cycle_time[0]
+        if tk + scenario.validation.settle_time <= pr.horizon:
+            return PAPER_X
+    return slack_map(pr)(synchronised_seeds(pr, 3)[:1])[0]
+
 
 #: Default tolerance on torques [N·m]: both sides are exact, so only round-off separates them.
 TORQUE_TOLERANCE = 1e-9

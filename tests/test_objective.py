@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from optimizer.dynamics import inverse_dynamics
-from optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF, paper_h, penalty
+from optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
+from optimizer.pso import paper_h
+from optimizer.pso import paper_penalty as penalty
 from optimizer.scenario import load
 
 _PAPER_F = 4765.15  # eq. (18)

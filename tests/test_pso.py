@@ -186,3 +186,10 @@ def test_bad_bounds_are_rejected():
         default_pso(sphere, np.ones(2), np.zeros(2), np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"^topology: expected 'global' or 'ring', got 'star'$"):
         paper_pso(sphere, np.zeros(2), np.ones(2), np.random.default_rng(0), PaperSettings(topology="star"))
+
+
+def test_default_search_stops_at_its_iteration_limit():
+    r = default_pso(sphere, *BOX5, np.random.default_rng(0),
+                    DefaultSettings(max_evaluations=100_000, iterations=7))
+    assert r.status is Status.ITERATIONS
+    assert r.iterations == 7 and len(r.history) == 7
