@@ -25,6 +25,7 @@ import numba
 import numpy as np
 
 from . import dynamics, profile
+from .profile import SCURVE, TRAPEZOID
 
 
 def _stale_cache_guard() -> None:
@@ -105,7 +106,7 @@ def _fill(model, m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
     sgn = 1.0 if s > 0.0 else -1.0
     t_end = _duration(model, s_abs, v, ta, tz)
     delta = s_abs / v
-    if model == 0:
+    if model == SCURVE:
         for i in range(m):
             tau = i * h - t0
             p0, v0, a0 = _phase(tau, v, ta, tz)
@@ -113,7 +114,7 @@ def _fill(model, m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
             q[i] = q0 + sgn * (p0 - p1)
             qd[i] = sgn * (v0 - v1)
             qdd[i] = sgn * (a0 - a1)
-    elif model == 1:
+    elif model == TRAPEZOID:
         for i in range(m):
             tau = i * h - t0
             p0, v0, a0 = _trapezoid(tau, v, tz)

@@ -23,7 +23,7 @@ import numpy as np
 from . import _kernel
 from .params import ArmParams, dynamics_coefficients
 from .profile import (MODELS, SCURVE, TRAPEZOID, Timing, duration, has_cruise, model_ids,
-                      peak_jerk, timing, trajectory)
+                      peak_jerk, timing, trajectory, velocity_for_duration)
 
 __all__ = ["Problem", "Evaluation", "constraint_names", "REFINE_MARGIN"]
 
@@ -263,14 +263,8 @@ class Problem:
         """(3,) slowest peak velocities that still let each joint finish within the cap when it
         starts at 0, with the shortest shape allowed [rad/s]."""
         ta, tz = self._shortest_shape()
-        out = np.empty(3)
-        for j in range(3):
-            # duration(s, v) = c·|s|/v + fixed: solve duration = cap for v
-            unit = duration(int(self._models[j]), 1.0, 1.0, 0.0, 0.0)  # c, the time per rad/(rad/s)
-            fixed = duration(int(self._models[j]), 0.0, 1.0, ta[j], tz[j])
-            room = self.cycle_cap - fixed
-            out[j] = unit * abs(self.path[j]) / room if room > 0 else np.inf
-        return out
+        return np.array([velocity_for_duration(int(m), abs(s), self.cycle_cap, a, z)
+                         for m, s, a, z in zip(self._models, self.path, ta, tz)])
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(d,) lower and upper bounds of a search box that contains every feasible x."""

@@ -40,7 +40,8 @@ import numpy as np
 
 __all__ = ["MODELS", "SCURVE", "TRAPEZOID", "CYCLOIDAL", "QUINTIC", "model_ids", "Timing",
            "timing", "trajectory", "scurve", "phase", "trapezoid_phase", "duration",
-           "local_motion", "joint_motion", "peak_acceleration", "peak_jerk", "has_cruise"]
+           "local_motion", "joint_motion", "velocity_for_duration", "peak_acceleration",
+           "peak_jerk", "has_cruise"]
 
 MODELS = ("scurve", "trapezoid", "cycloidal", "quintic")
 SCURVE, TRAPEZOID, CYCLOIDAL, QUINTIC = range(4)
@@ -114,6 +115,17 @@ def duration(model, s_abs, v, ta, tz):
     if model == CYCLOIDAL:
         return 2.0 * s_abs / v
     return _QUINTIC_T * s_abs / v
+
+
+def velocity_for_duration(model, s_abs, big_t, ta, tz):
+    """The peak velocity [rad/s] at which a joint covers |s| [rad] in a motion of duration
+    big_t [s] with shape t_a, t_z [s]; inf where big_t is too short for the shape alone.
+
+    Every model's duration is c·|s|/v + fixed, so v = c·|s| / (T − fixed).
+    """
+    c = duration(model, 1.0, 1.0, 0.0, 0.0)
+    room = big_t - duration(model, 0.0, 1.0, ta, tz)
+    return np.where(room > 0, c * s_abs / np.where(room > 0, room, 1.0), np.inf)
 
 
 def local_motion(model, tau, v, s, ta, tz):

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 from .objective import Problem
+from .profile import velocity_for_duration
 from .pso import DefaultSettings, PaperSettings, PSOResult, default_pso, paper_pso
 
 __all__ = ["optimize", "violation_scale", "slack_map", "slack_unmap", "synchronised_seeds", "search_box",
@@ -84,14 +85,9 @@ def synchronised_seeds(problem: Problem, n: int) -> np.ndarray:
         ta, tz = np.clip(ta, lo[6:9], hi[6:9]), np.clip(tz, lo[9:12], hi[9:12])
     t_min = float(np.max(problem.fastest_motion()))
     ts = np.linspace(t_min, problem.cycle_cap, n + 2)[1:-1]
-    # duration = c·|s|/v + fixed, so v = c·|s| / (T − fixed)
-    from .profile import duration
-
     z = np.zeros((n, problem.dim))
     for j, m in enumerate(problem.models):
-        c = duration(int(m), 1.0, 1.0, 0.0, 0.0)
-        fixed = duration(int(m), 0.0, 1.0, ta[j], tz[j])
-        z[:, j] = c * abs(problem.path[j]) / np.maximum(ts - fixed, 1e-9)
+        z[:, j] = velocity_for_duration(int(m), abs(problem.path[j]), ts, ta[j], tz[j])
     z[:, :3] = np.clip(z[:, :3], lo[:3], hi[:3])
     if problem.shape_free:
         z[:, 6:9], z[:, 9:12] = ta, tz

@@ -255,7 +255,9 @@ def cmd_optimize(args) -> int:
 
 
 # -- regress and validate (the MuJoCo harness) ------------------------------------------------
-def _amount(option: str, positive: bool = False, hi: float | None = None):
+def _amount(positive: bool = False, hi: float | None = None):
+    """An argparse type: a finite number >= 0 (> 0 if positive, <= hi if given)."""
+
     def parse(text: str) -> float:
         try:
             v = float(text)
@@ -360,9 +362,9 @@ def add_harness_commands(sub) -> None:
     r.add_argument("--samples", type=_whole_number(0, 1_000_000), default=1000,
                    help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
     r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
-    r.add_argument("--tolerance", type=_amount("--tolerance", positive=True), default=TORQUE_TOLERANCE,
+    r.add_argument("--tolerance", type=_amount(positive=True), default=TORQUE_TOLERANCE,
                    help=f"largest torque difference accepted [N·m] (default {TORQUE_TOLERANCE:g})")
-    r.add_argument("--mass-tolerance", type=_amount("--mass-tolerance", positive=True), default=MASS_TOLERANCE,
+    r.add_argument("--mass-tolerance", type=_amount(positive=True), default=MASS_TOLERANCE,
                    help=f"largest mass-matrix difference accepted [kg·m²] (default {MASS_TOLERANCE:g})")
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=cmd_regress)
@@ -384,39 +386,49 @@ def add_harness_commands(sub) -> None:
                    help="also replay against N plants sampled around the model")
     v.add_argument("--perturb-seed", type=_seed, default=0, metavar="S",
                    help="seed of the sampled plants (default 0)")
-    v.add_argument("--perturb-payload", type=_amount("--perturb-payload", hi=1.0), default=0.1, metavar="F",
+    v.add_argument("--perturb-payload", type=_amount(hi=1.0), default=0.1, metavar="F",
                    help="payload mass within ±F of nominal (default 0.1, i.e. ±10%%)")
-    v.add_argument("--perturb-damping", type=_amount("--perturb-damping"), default=0.1, metavar="B",
+    v.add_argument("--perturb-damping", type=_amount(), default=0.1, metavar="B",
                    help="joint damping in [0, B] N·m·s/rad (default 0.1)")
-    v.add_argument("--perturb-friction", type=_amount("--perturb-friction"), default=0.1, metavar="F",
+    v.add_argument("--perturb-friction", type=_amount(), default=0.1, metavar="F",
                    help="joint dry friction in [0, F] N·m (default 0.1)")
-    v.add_argument("--perturb-armature", type=_amount("--perturb-armature"), default=0.01, metavar="A",
+    v.add_argument("--perturb-armature", type=_amount(), default=0.01, metavar="A",
                    help="rotor armature in [0, A] kg·m² (default 0.01)")
     v.set_defaults(func=cmd_validate)
 
 
 # -- run --------------------------------------------------------------------------------------
-def cmd_run(args) -> int:
-    from sim import pipeline
-
+def run_folder_job(args, job):
+    """What every command that writes a run folder does first and last: check --out, load the
+    scenario, choose the seed, then ``job(scenario, seed, out)``, turning its "--option: ..."
+    ValueErrors into usage errors. Returns (scenario, job's result)."""
     if not args.out.strip():
         raise UsageError("--out: must name a folder")
     sc = load_scenario(args.scenario)
     seed = sc.seed if args.seed is None else args.seed
-    if args.plots:
-        from sim.plots import MISSING_MATPLOTLIB
-
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            raise UsageError(MISSING_MATPLOTLIB) from None
     try:
-        r = pipeline.run(sc, seed, Path(args.out), algorithm=args.algorithm, plots=args.plots,
-                         progress=not args.json and sys.stderr.isatty())
+        return sc, job(sc, seed, Path(args.out))
     except ValueError as e:
         if str(e).startswith("--"):
             raise UsageError(str(e)) from None
         raise
+
+
+def cmd_run(args) -> int:
+    from sim import pipeline
+
+    def job(sc, seed, out):
+        if args.plots:
+            from sim.plots import MISSING_MATPLOTLIB
+
+            try:
+                import matplotlib  # noqa: F401
+            except ImportError:
+                raise UsageError(MISSING_MATPLOTLIB) from None
+        return pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
+                            progress=not args.json and sys.stderr.isatty())
+
+    sc, r = run_folder_job(args, job)
     print(dumps(r.document) if args.json else pipeline.format_summary(sc, r))
     return EXIT_OK if r.chosen is not None else EXIT_FAIL
 
@@ -455,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_harness_commands(sub)
     from sim.pareto import add_command as add_pareto  # the cost-time front (issue 6)
 
-    add_pareto(sub, UsageError)
+    add_pareto(sub)
     return p
 
 
@@ -494,4 +506,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # Run the module's importable copy, so that the exception classes other modules raise
+    # (they import sim.cli) are the ones main() catches.
+    from sim.cli import main as _main
+
+    sys.exit(_main())

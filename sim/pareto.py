@@ -384,19 +384,19 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
     stem = run_stem(sc.name, seed, "pareto")
     out = prepare_out(out)  # fail on an unusable output folder before spending the search
 
-    def log(line):
-        sys.stderr.write(line + "\n")
-        sys.stderr.flush()
-
-    anchor, rows, cycles = sweep(sc, seed, points, log=log if progress else None)
-    t_search = time.perf_counter() - t_start
-    t0 = time.perf_counter()
-    front = _validate(sc, cycles)
-    t_validate = time.perf_counter() - t0
-    t_fast = shortest_cycle(sc.problem)
-    caps = [r.cap for r in rows]
-    tmp = staging_folder(out, stem)
+    tmp = staging_folder(out, stem)  # before the search: an unwritable --out fails at once
     try:
+        def log(line):
+            sys.stderr.write(line + "\n")
+            sys.stderr.flush()
+
+        anchor, rows, cycles = sweep(sc, seed, points, log=log if progress else None)
+        t_search = time.perf_counter() - t_start
+        t0 = time.perf_counter()
+        front = _validate(sc, cycles)
+        t_validate = time.perf_counter() - t0
+        t_fast = shortest_cycle(sc.problem)
+        caps = [r.cap for r in rows]
         (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
         t0 = time.perf_counter()
         write_recording(tmp / FILES["recording"], sc, front, rows, t_fast)
@@ -754,13 +754,8 @@ def write_plot(path, sc: Scenario, front, rows, t_fast: float) -> Path:
 
 
 # -- the command ------------------------------------------------------------------------------
-def add_command(sub, usage_error=ValueError) -> None:
-    """Register ``workcycle pareto`` on an argparse sub-parser collection.
-
-    Args:
-      sub: the sub-parsers of the ``workcycle`` parser.
-      usage_error: the exception class the CLI turns into a one-line error and exit 2.
-    """
+def add_command(sub) -> None:
+    """Register ``workcycle pareto`` on the sub-parsers of the ``workcycle`` parser."""
     from sim.cli import _seed, _whole_number
 
     p = sub.add_parser(
@@ -778,19 +773,11 @@ def add_command(sub, usage_error=ValueError) -> None:
     p.add_argument("--json", action="store_true", help="print front.json instead of the table")
 
     def cmd(args) -> int:
-        from sim.cli import load_scenario
+        from sim.cli import run_folder_job
 
-        if not args.out.strip():
-            raise usage_error("--out: must name a folder")
-        sc = load_scenario(args.scenario)
-        seed = sc.seed if args.seed is None else args.seed
-        try:
-            r = run(sc, seed, Path(args.out), points=args.points, plots=args.plots,
-                    progress=not args.json and sys.stderr.isatty())
-        except ValueError as e:
-            if str(e).startswith("--"):
-                raise usage_error(str(e)) from None
-            raise
+        sc, r = run_folder_job(args, lambda sc, seed, out: run(
+            sc, seed, out, points=args.points, plots=args.plots,
+            progress=not args.json and sys.stderr.isatty()))
         from sim.cli import dumps
 
         print(dumps(r.document) if args.json else format_summary(sc, r))

@@ -152,9 +152,16 @@ STAGING: set[Path] = set()
 
 def staging_folder(parent: Path, stem: str) -> Path:
     """Create the temporary folder a run is assembled in, hidden in parent; :func:`_publish`
-    renames it when complete (remove it on failure)."""
+    renames it when complete (remove it on failure).
+
+    Raises:
+      ValueError: "--out: ..." when the folder cannot be created there.
+    """
     tmp = parent / f".tmp-{stem}-{secrets.token_hex(4)}"
-    tmp.mkdir()
+    try:
+        tmp.mkdir()
+    except OSError as e:
+        raise ValueError(f"--out: cannot write a run folder in {str(parent)!r}: {e.strerror}") from None
     STAGING.add(tmp)
     return tmp
 
@@ -210,10 +217,7 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
     stem = run_stem(sc.name, seed)
     # fail on an unusable output folder before spending the search
     out = prepare_out(out)
-    try:
-        tmp = staging_folder(out, stem)
-    except OSError as e:
-        raise ValueError(f"--out: cannot write a run folder in {str(out)!r}: {e.strerror}") from None
+    tmp = staging_folder(out, stem)
     try:
         folder, chosen, cands, doc = _run_in(tmp, out, stem, sc, seed, algorithm, plots, progress,
                                              t_start)
