@@ -10,7 +10,7 @@ import time
 import numba
 import numpy as np
 
-from optimizer.scenario import load
+from workcycle.optimizer.scenario import load
 
 
 def main(repeats: int = 50) -> None:

@@ -10,8 +10,8 @@ import time
 
 import numpy as np
 
-from optimizer.scenario import load
-from optimizer.search import optimize
+from workcycle.optimizer.scenario import load
+from workcycle.optimizer.search import optimize
 
 
 def main(seeds: int = 5) -> None:

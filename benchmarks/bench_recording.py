@@ -20,9 +20,9 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from optimizer.scenario import load  # noqa: E402
-from optimizer.search import optimize  # noqa: E402
-from sim.replay import validate  # noqa: E402
+from workcycle.optimizer.scenario import load  # noqa: E402
+from workcycle.optimizer.search import optimize  # noqa: E402
+from workcycle.sim.replay import validate  # noqa: E402
 
 
 def main() -> None:
@@ -48,7 +48,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     import rerun  # noqa: F401  (once per process; `workcycle run` counts it in its recording time)
-    from sim.recording import write_recording
+    from workcycle.sim.recording import write_recording
     print(f"import rerun and sim.recording: {(time.perf_counter() - t0) * 1e3:.0f} ms (once per process)")
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -62,7 +62,7 @@ def main() -> None:
         print(f"write_recording: median {statistics.median(walls) * 1e3:.0f} ms, fastest {min(walls) * 1e3:.0f} ms "
               f"over {a.repeats} runs; file {size / 1e6:.1f} MB")
         if a.plots:
-            from sim.plots import write_plots
+            from workcycle.sim.plots import write_plots
 
             walls = []
             for _ in range(a.repeats):

@@ -229,7 +229,7 @@ def _evaluate_swarm(x, qa, s, ta, tz, models, k, dt, horizon, refine_from,
       x: (n, 6) decision vectors (v [rad/s], t0 [s]).
       qa: (3,) joint angles at A [rad].  s: (3,) signed paths [rad].
       ta, tz: (n, 3) shape constants per particle and joint [s].
-      models: (3,) int64 motion model ids (optimizer.profile).
+      models: (3,) int64 motion model ids (workcycle.optimizer.profile).
       k: (8,) dynamics coefficients.
       dt: largest integration step [s].  horizon: latest time integrated [s].
       refine_from: (3,) refine sampled local maxima of |M_i| at or above this [N·m].

@@ -3,7 +3,7 @@
 Pure functions on arrays, batched over leading axes. With q = (φ1, φ2, φ3) the equations of
 motion are M(q)·q̈ + c(q, q̇) + g(q) = τ, where the mass matrix is block diagonal (joint 1
 decouples from the planar pair in M, not in the centrifugal terms). The lumped constants come
-from :func:`optimizer.params.dynamics_coefficients`.
+from :func:`workcycle.optimizer.params.dynamics_coefficients`.
 
 ``torque_from_trig`` is written with arithmetic only, so the same function serves NumPy arrays
 here and scalars inside the compiled objective kernel.

@@ -1,7 +1,7 @@
 """The work-cycle objective (eqs. (3), (15), (16)) and its constraints σ(x) <= 0 (eqs. (10),
 (11): the paper's 18, and 15 more when the profile's shape is free), evaluated for a whole
 swarm in one call. The paper's penalty (12)-(14) that turns σ into a cost is in
-:mod:`optimizer.pso`.
+:mod:`workcycle.optimizer.pso`.
 
 Integration rule: each particle's cycle [0, t_k] is split into N = 2·⌈t_k / (2·dt)⌉ equal
 intervals (h = t_k / N <= dt) and ∫ M_i² dt is taken with composite Simpson's rule, so the
@@ -9,7 +9,7 @@ integral ends exactly at t_k. At the paper's x* this gives 4767.12, the exact in
 paper's fixed-step value is 4765.15). A cycle longer than ``horizon`` (twice the cycle-time cap;
 it is infeasible by eq. 11 anyway) is integrated up to the horizon only.
 
-Torque peaks are continuous-time: see :mod:`optimizer._kernel`. A result called feasible here
+Torque peaks are continuous-time: see :mod:`workcycle.optimizer._kernel`. A result called feasible here
 keeps |M_i| <= M_max,i at every instant of the planned motion, not only at the samples.
 """
 
@@ -137,7 +137,7 @@ class Problem:
       weights: (3,) w_i of eq. (15).
       dt: largest integration step [s].
       torque_reserve: fraction of each torque limit held back from the search, in [0, 1).
-      motion: the motion model of each joint (optimizer.profile.MODELS), or one for all.
+      motion: the motion model of each joint (workcycle.optimizer.profile.MODELS), or one for all.
       shape_free: when True, each joint's t_a and t_z are decision variables too, and x is
         (v1..3, t1..3, t_a1..3, t_z1..3); t_accel and t_const are then only a starting shape.
       t_accel_min, t_accel_max: (3,) bounds of a free t_a [s] (the minimum is a jerk bound).
@@ -211,7 +211,7 @@ class Problem:
 
     @property
     def models(self) -> np.ndarray:
-        """(3,) motion model ids (optimizer.profile)."""
+        """(3,) motion model ids (workcycle.optimizer.profile)."""
         return self._models
 
     @property

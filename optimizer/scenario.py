@@ -22,10 +22,34 @@ from .params import ArmParams
 from .profile import MODELS
 
 __all__ = ["ScenarioError", "Scenario", "SearchSettings", "ValidationSettings", "load", "loads",
-           "FIELDS", "DEFAULT_SCENARIO", "to_toml"]
+           "FIELDS", "DEFAULT_SCENARIO", "ASSETS", "shipped_scenarios", "resolve_path",
+           "to_toml"]
+
+#: The shipped models and scenarios (the package workcycle.assets, the folder assets/).
+ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
 #: The paper's scenario, shipped with the package.
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "assets" / "paper.toml"
+DEFAULT_SCENARIO = ASSETS / "paper.toml"
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """The scenarios shipped in workcycle.assets, by name (the file name without .toml)."""
+    return {p.stem: p for p in sorted(ASSETS.glob("*.toml"))}
+
+
+def resolve_path(path: str | Path | None) -> Path:
+    """The file a scenario argument names.
+
+    None is the paper's scenario. A bare name such as ``paper`` or ``free_shape`` (no folder,
+    no suffix) that is not a file here names a shipped scenario (:func:`shipped_scenarios`).
+    Anything else is a path, returned as given.
+    """
+    if path is None:
+        return DEFAULT_SCENARIO
+    p = Path(path)
+    if not p.exists() and p.name == str(path) and not p.suffix:
+        return shipped_scenarios().get(str(path), p)
+    return p
 
 
 #: Largest seed (2^63 − 1, the largest TOML integer).
@@ -399,7 +423,7 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
             raise ScenarioError(f"motion.t_const: joint {j + 1} is a trapezoid, whose acceleration "
                                 "time must be > 0")
     # The continuous peak check finds every torque peak from the samples only if a jerk phase
-    # spans a few samples (optimizer.objective): dt <= t_a / 4 for every S-curve joint.
+    # spans a few samples (workcycle.optimizer.objective): dt <= t_a / 4 for every S-curve joint.
     shortest = [(mot["t_accel_min"] if mot["shape"] == "free" else mot["t_accel"])[j]
                 for j, m in enumerate(mot["model"]) if m == "scurve"]
     shortest += [mot["t_const"][j] for j, m in enumerate(mot["model"])
@@ -444,8 +468,9 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
 
 
 def load(path: str | Path | None = None, arm_from_mjcf: ArmLoader | None = None) -> Scenario:
-    """Load a scenario file; None loads the paper's scenario shipped in assets/."""
-    p = DEFAULT_SCENARIO if path is None else Path(path)
+    """Load a scenario file; None loads the paper's scenario, and a bare name a shipped one
+    (:func:`resolve_path`)."""
+    p = resolve_path(path)
     try:
         if p.exists() and not p.is_dir() and not p.is_file():
             raise ScenarioError(f"scenario: {str(p)!r} is not a regular file")
@@ -453,7 +478,9 @@ def load(path: str | Path | None = None, arm_from_mjcf: ArmLoader | None = None)
             raise ScenarioError(f"scenario: {str(p)!r} is larger than {MAX_FILE_BYTES // 1024} KiB")
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ScenarioError(f"scenario: no such file {str(p)!r}") from None
+        hint = (f" (shipped scenarios: {', '.join(shipped_scenarios())})"
+                if p.name == str(path) and not p.suffix else "")
+        raise ScenarioError(f"scenario: no such file {str(p)!r}{hint}") from None
     except IsADirectoryError:
         raise ScenarioError(f"scenario: {str(p)!r} is a folder, not a file") from None
     except UnicodeDecodeError:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from optimizer.scenario import SEED_MAX, Scenario, ScenarioError
+from workcycle.optimizer.scenario import SEED_MAX, Scenario, ScenarioError
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -30,14 +30,36 @@ class _Parser(argparse.ArgumentParser):
 
 def load_scenario(path: str | None) -> Scenario:
     """Load a scenario, reading the arm and its torque limits from an MJCF when it names one."""
-    from optimizer import scenario
+    from workcycle.optimizer import scenario
 
     def arm_from_mjcf(p: Path):
-        from sim.model import arm_from_mjcf
+        from workcycle.sim.model import arm_from_mjcf
 
         return arm_from_mjcf(p)
 
     return scenario.load(path, arm_from_mjcf=arm_from_mjcf)
+
+
+#: Help of every command's scenario argument.
+SCENARIO_HELP = "scenario TOML, or the name of a shipped one (workcycle scenarios); default: paper"
+
+
+def cmd_scenarios(args) -> int:
+    """List the shipped scenarios: the names `workcycle run NAME` takes."""
+    from workcycle.optimizer import scenario
+
+    rows = []
+    for name, path in scenario.shipped_scenarios().items():
+        sc = load_scenario(str(path))
+        rows.append({"name": name, "description": sc.description, "path": str(path)})
+    if args.json:
+        print(dumps(rows))
+    else:
+        width = max(len(r["name"]) for r in rows)
+        for r in rows:
+            print(f"{r['name']:<{width}}  {r['description']}")
+        print(f"(files in {scenario.ASSETS}; `workcycle run NAME` runs one)")
+    return EXIT_OK
 
 
 #: How a decision vector is written on the command line, by its length.
@@ -189,7 +211,7 @@ def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iteratio
     """Run the scenario's search; returns (PSOResult, wall seconds)."""
     import time
 
-    from optimizer.search import optimize
+    from workcycle.optimizer.search import optimize
 
     budget = sc.search.max_evaluations
     if algorithm == "paper":
@@ -306,7 +328,7 @@ def read_result_x(path: str, dim: int = 6) -> np.ndarray:
 
 
 def cmd_regress(args) -> int:
-    from sim.regress import default_x, format_regression, regress
+    from workcycle.sim.regress import default_x, format_regression, regress
 
     sc = load_scenario(args.scenario)
     x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc)
@@ -320,7 +342,7 @@ def cmd_regress(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
+    from workcycle.sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
                             validate)
 
     sc = load_scenario(args.scenario)
@@ -350,13 +372,13 @@ def cmd_validate(args) -> int:
 
 def add_harness_commands(sub) -> None:
     """Register ``regress`` and ``validate``."""
-    from sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE
+    from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE
 
     r = sub.add_parser("regress", help="compare the analytic model with MuJoCo's dynamics",
                        description="Compare the analytic torque, bias, gravity and mass matrix with "
                                    "MuJoCo's on x's planned trajectory and on random states. Exit 0 "
                                    "within tolerance, 1 beyond it.")
-    r.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    r.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x* where it fits the scenario, "
                         "else a synchronised motion)")
     r.add_argument("--samples", type=_whole_number(0, 1_000_000), default=1000,
@@ -374,7 +396,7 @@ def add_harness_commands(sub) -> None:
                                    "limits) and check it against the scenario's [validation] thresholds. "
                                    "Exit 0 if it passes (and, with --perturb, every perturbed plant "
                                    "passes), 1 if not, 2 on bad input.")
-    v.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    v.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     src = v.add_mutually_exclusive_group(required=True)
     src.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s]")
     src.add_argument("--result", metavar="FILE", help='JSON file with a key "x" (optimize --json, result.json)')
@@ -415,11 +437,11 @@ def run_folder_job(args, job):
 
 
 def cmd_run(args) -> int:
-    from sim import pipeline
+    from workcycle.sim import pipeline
 
     def job(sc, seed, out):
         if args.plots:
-            from sim.plots import MISSING_MATPLOTLIB
+            from workcycle.sim.plots import MISSING_MATPLOTLIB
 
             try:
                 import matplotlib  # noqa: F401
@@ -439,13 +461,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     e = sub.add_parser("evaluate", help="evaluate one decision vector x on the analytic model")
-    e.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    e.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     e.add_argument("--x", required=True, help="v1,v2,v3,t1,t2,t3 [rad/s, s]")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.set_defaults(func=cmd_evaluate)
 
     o = sub.add_parser("optimize", help="search the best cycle on the analytic model")
-    o.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    o.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
     o.add_argument("--particles", type=_particles,
                    help="swarm size (the paper's search) or swarm size of each run (default search)")
@@ -456,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     u = sub.add_parser("run", help="optimise, validate every candidate in MuJoCo, record, and "
                        "write a run folder (the main job)")
-    u.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    u.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     u.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
     u.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
     u.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
@@ -464,8 +486,12 @@ def build_parser() -> argparse.ArgumentParser:
     u.add_argument("--json", action="store_true", help="print result.json instead of the summary")
     u.set_defaults(func=cmd_run)
 
+    s = sub.add_parser("scenarios", help="list the shipped scenarios (workcycle run NAME runs one)")
+    s.add_argument("--json", action="store_true", help="print one JSON list")
+    s.set_defaults(func=cmd_scenarios)
+
     add_harness_commands(sub)
-    from sim.pareto import add_command as add_pareto  # the cost-time front (issue 6)
+    from workcycle.sim.pareto import add_command as add_pareto  # the cost-time front (issue 6)
 
     add_pareto(sub)
     return p
@@ -479,7 +505,7 @@ def _terminate(signum, frame):
     """
     import os
 
-    from sim.pipeline import remove_staging
+    from workcycle.sim.pipeline import remove_staging
 
     remove_staging()
     print("workcycle: terminated", file=sys.stderr, flush=True)
@@ -508,6 +534,6 @@ def main(argv: list[str] | None = None) -> int:
 if __name__ == "__main__":  # pragma: no cover
     # Run the module's importable copy, so that the exception classes other modules raise
     # (they import sim.cli) are the ones main() catches.
-    from sim.cli import main as _main
+    from workcycle.sim.cli import main as _main
 
     sys.exit(_main())

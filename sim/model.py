@@ -1,5 +1,5 @@
 """One description of the robot: the MJCF in ``assets/arm.xml`` and the analytic
-:class:`optimizer.params.ArmParams` cannot drift apart silently.
+:class:`workcycle.optimizer.params.ArmParams` cannot drift apart silently.
 
 * :func:`params_from_model` reads the analytic parameters back from a compiled MuJoCo model, by
   name (``model.joint("j2")``, ``model.body("link3")``, ``model.actuator("m2")``), and rejects
@@ -25,7 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from optimizer.params import ArmParams
+from workcycle.optimizer.params import ArmParams
 
 __all__ = [
     "ARM_XML",

@@ -1,7 +1,7 @@
 """`workcycle pareto`: the cost-time trade-off, proved point by point in MuJoCo.
 
 The front is found by sweeping the cycle-time cap t^(k) (eq. 11) and optimising each cap with the
-default search (:func:`optimizer.search.optimize`). The decision vector x is opaque here: it has
+default search (:func:`workcycle.optimizer.search.optimize`). The decision vector x is opaque here: it has
 whatever length ``Problem.dim`` gives (6, or 12 with a free profile shape).
 
 **Sweep range.** The caps are ``points`` values spread evenly over [t_lo, t_hi]:
@@ -28,10 +28,10 @@ of candidates that no other candidate beats in both t_k and f: sorted by t_k, a 
 only if it is cheaper than every shorter one by more than :data:`F_RESOLUTION` (relative), and
 shorter than every cheaper one by at least :data:`T_RESOLUTION`. Along the front, t_k increases
 and f strictly decreases. Every point on it is replayed in MuJoCo
-(:func:`sim.replay.validate`, under its own cap) and its verdict reported.
+(:func:`workcycle.sim.replay.validate`, under its own cap) and its verdict reported.
 
 **Run folder.** ``<out>/<UTC timestamp>-<scenario>-pareto-s<seed>/``, assembled under a temporary
-name and renamed when complete (:mod:`sim.pipeline`'s helpers), never overwriting:
+name and renamed when complete (:mod:`workcycle.sim.pipeline`'s helpers), never overwriting:
 
 * ``scenario.toml``: the fully resolved scenario.
 * ``front.json``: the front (each point: cap, x, f, cycle_time, peak_torque, feasible, validation
@@ -54,8 +54,8 @@ from pathlib import Path
 
 import numpy as np
 
-from optimizer.objective import Problem
-from optimizer.scenario import Scenario, to_toml
+from workcycle.optimizer.objective import Problem
+from workcycle.optimizer.scenario import Scenario, to_toml
 
 __all__ = ["POINTS", "LOW_MARGIN", "HIGH_MARGIN", "POINT_EVALUATIONS", "STOP_AFTER_INFEASIBLE",
            "F_RESOLUTION", "T_RESOLUTION", "FILES", "Found", "SweepCap", "FrontPoint", "ParetoResult",
@@ -252,7 +252,7 @@ def _at_cap(problem: Problem, cap: float) -> Problem:
 
 def _search(problem: Problem, cap: float, rng, search, max_evaluations, anchor=False,
             init=None) -> Found:
-    from optimizer.search import optimize
+    from workcycle.optimizer.search import optimize
 
     pr = _at_cap(problem, cap)
     t0 = time.perf_counter()
@@ -332,7 +332,7 @@ def _found_line(label: str, fd: Found) -> str:
 
 
 def _validate(sc: Scenario, front: list[Found]) -> list[FrontPoint]:
-    from sim.replay import validate
+    from workcycle.sim.replay import validate
 
     out = []
     w = float(np.sum(sc.problem.weights))
@@ -372,13 +372,13 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
       ValueError: "--points: ..." or "--out: ..." on bad input (nothing is written then), or
         "--plots: ..." when matplotlib is missing.
     """
-    from sim.pipeline import _publish, prepare_out, run_stem, staging_folder, versions
+    from workcycle.sim.pipeline import _publish, prepare_out, run_stem, staging_folder, versions
 
     t_start = time.perf_counter()
     if points < 2:
         raise ValueError(f"--points: must be >= 2, got {points}")
     if plots:
-        from sim.plots import _figure
+        from workcycle.sim.plots import _figure
 
         _figure(1, 1)  # fail before the search if matplotlib is missing
     stem = run_stem(sc.name, seed, "pareto")
@@ -433,7 +433,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
             "reasons": [f"front point {p.index}: {r}" for p in front for r in p.reasons]
             or ([] if front else ["no search found a feasible cycle"]),
         }
-        from sim.cli import dumps
+        from workcycle.sim.cli import dumps
 
         (tmp / FILES["front"]).write_text(dumps(doc) + "\n", encoding="utf-8")
         folder = _publish(tmp, out, stem)
@@ -585,7 +585,7 @@ def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
     import rerun as rr
     import rerun.blueprint as rrb
 
-    from sim.recording import rrd_file, time_nanos
+    from workcycle.sim.recording import rrd_file, time_nanos
 
     path = Path(path)
     if not path.parent.is_dir():
@@ -683,7 +683,7 @@ def _blueprint(rrb):
                      sweep_view, active_tab=0)
     left = rrb.Vertical(main, scatter, row_shares=[1, 1])
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]),
-                         rrb.TimePanel(timeline="cycle_time", expanded=False), collapse_panels=False)
+                         rrb.TimePanel(timeline="cycle_time", state="collapsed"), collapse_panels=False)
 
 
 # -- the figure -------------------------------------------------------------------------------
@@ -693,9 +693,9 @@ def write_plot(path, sc: Scenario, front, rows, t_fast: float) -> Path:
 
     Args: as :func:`write_recording`.
     Raises:
-      ValueError: matplotlib is missing (sim.plots.MISSING_MATPLOTLIB).
+      ValueError: matplotlib is missing (workcycle.sim.plots.MISSING_MATPLOTLIB).
     """
-    from sim.plots import _DPI, _figure
+    from workcycle.sim.plots import _DPI, _figure
 
     path = Path(path)
     fig = _figure(8, 7)
@@ -756,7 +756,7 @@ def write_plot(path, sc: Scenario, front, rows, t_fast: float) -> Path:
 # -- the command ------------------------------------------------------------------------------
 def add_command(sub) -> None:
     """Register ``workcycle pareto`` on the sub-parsers of the ``workcycle`` parser."""
-    from sim.cli import _seed, _whole_number
+    from workcycle.sim.cli import SCENARIO_HELP, _seed, _whole_number
 
     p = sub.add_parser(
         "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
@@ -764,7 +764,7 @@ def add_command(sub) -> None:
                     "allow to a little above the optimum's cycle time, optimise each cap, keep the "
                     "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
                     "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
-    p.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
+    p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
                    help=f"number of caps swept, >= 2 (default {POINTS})")
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
@@ -773,12 +773,12 @@ def add_command(sub) -> None:
     p.add_argument("--json", action="store_true", help="print front.json instead of the table")
 
     def cmd(args) -> int:
-        from sim.cli import run_folder_job
+        from workcycle.sim.cli import run_folder_job
 
         sc, r = run_folder_job(args, lambda sc, seed, out: run(
             sc, seed, out, points=args.points, plots=args.plots,
             progress=not args.json and sys.stderr.isatty()))
-        from sim.cli import dumps
+        from workcycle.sim.cli import dumps
 
         print(dumps(r.document) if args.json else format_summary(sc, r))
         return 0 if r.passed else 1

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from optimizer.objective import Problem
-from optimizer.scenario import Scenario, load, to_toml
+from workcycle.optimizer.objective import Problem
+from workcycle.optimizer.scenario import Scenario, load, to_toml
 
 __all__ = ["PAPER_RESULT", "Candidate", "RunResult", "candidates_from_history", "run",
            "is_paper_problem", "versions", "run_stem", "prepare_out", "staging_folder"]
@@ -191,7 +191,7 @@ def _publish(tmp: Path, parent: Path, stem: str) -> Path:
 
 
 def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
-    from sim.replay import validate
+    from workcycle.sim.replay import validate
 
     if not xs:
         return []
@@ -231,7 +231,7 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
 def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm: str, plots: bool,
             progress: bool, t_start: float):
     """The body of :func:`run`, assembling the run in ``tmp`` and publishing it."""
-    from sim.cli import optimization_report, run_search
+    from workcycle.sim.cli import optimization_report, run_search
 
     res, t_search = run_search(sc, seed, algorithm, progress=progress)
     search_doc = optimization_report(sc, res, seed, t_search)
@@ -245,7 +245,7 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
     chosen = min(passing, key=lambda c: c.f) if passing else None
     paper = None
     if is_paper_problem(sc.problem):
-        from sim.replay import validate
+        from workcycle.sim.replay import validate
 
         px = np.array(PAPER_RESULT["x"])
         pev = sc.problem.evaluate(px, refine="all")
@@ -260,14 +260,14 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
     (tmp / "scenario.toml").write_text(to_toml(sc.resolved), encoding="utf-8")
     t0 = time.perf_counter()
     if shown is not None:
-        from sim.recording import write_recording
+        from workcycle.sim.recording import write_recording
 
         write_recording(tmp / "recording.rrd", sc, shown.report.replay, res.history,
                         [c.row() for c in cands])
     t_record = time.perf_counter() - t0
     t_plots = 0.0
     if plots and shown is not None:
-        from sim.plots import write_plots
+        from workcycle.sim.plots import write_plots
 
         t0 = time.perf_counter()
         write_plots(tmp, sc, shown.report.replay, res.history)
@@ -292,7 +292,7 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
         (["the search found no feasible cycle"] if not any(c.feasible for c in cands) else [])
         + [f"candidate {c.index}: {r}" for c in cands for r in c.reasons],
     }
-    from sim.cli import dumps
+    from workcycle.sim.cli import dumps
 
     (tmp / "result.json").write_text(dumps(doc) + "\n", encoding="utf-8")
     folder = _publish(tmp, out, stem)
@@ -308,7 +308,7 @@ def format_summary(sc: Scenario, r: RunResult) -> str:
         lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
     if r.chosen is not None:
         c = r.chosen
-        from sim.cli import X_FORMS
+        from workcycle.sim.cli import X_FORMS
 
         lines.append("chosen x = " + ",".join(f"{a:.6g}" for a in c.x) + f"   ({X_FORMS[len(c.x)]} [rad/s, s])")
         lines.append(f"chosen f = {c.f:.2f}, t_k = {c.cycle_time:.3f} s")

@@ -23,9 +23,9 @@ from typing import Sequence
 
 import numpy as np
 
-from optimizer.kinematics import joint_positions
-from optimizer.pso import IterLog
-from optimizer.scenario import Scenario
+from workcycle.optimizer.kinematics import joint_positions
+from workcycle.optimizer.pso import IterLog
+from workcycle.optimizer.scenario import Scenario
 
 __all__ = ["write_plots", "FILES", "MISSING_MATPLOTLIB"]
 
@@ -182,7 +182,7 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     Args:
       folder: an existing folder; the files (see :data:`FILES`) are replaced if present.
       scenario: the scenario of the cycle (arm, points A and B, name).
-      replay: a :class:`sim.replay.Replay`: ``time`` (n,) [s], ``qd_plan``/``qd_sim`` (n, 3)
+      replay: a :class:`workcycle.sim.replay.Replay`: ``time`` (n,) [s], ``qd_plan``/``qd_sim`` (n, 3)
         [rad/s], ``q_sim`` (n, 3) [rad], ``tau_ff``/``tau_cmd``/``tau_applied`` (n, 3) [N·m],
         ``ee_plan``/``ee_sim`` (n, 3) [m], ``torque_limit`` (3,) [N·m], ``cycle_time`` [s].
       history: the search's IterLog entries; the convergence figure is skipped when empty.

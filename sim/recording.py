@@ -8,7 +8,7 @@ once with ``send_columns``; nothing is logged step by step.
 
 * ``time``: simulated time, a duration timeline. Its values are the replay's step times
   ``replay.time`` rounded to the nearest nanosecond, Rerun's resolution. Sample j of a torque is
-  the torque held from ``time[j]`` to ``time[j + 1]`` (see :class:`sim.replay.Replay`).
+  the torque held from ``time[j]`` to ``time[j + 1]`` (see :class:`workcycle.sim.replay.Replay`).
 * ``iteration``: the search's iteration number n (a sequence), from ``IterLog.iteration``.
 * ``candidate``: the candidate's ``index`` (a sequence), for the per-candidate scalars.
 
@@ -36,7 +36,7 @@ Tracking (on ``time``, Scalars):
 3D view, Fig. 8 (``world`` is the base frame, z up, [m]):
 
 * ``world/arm/links``: LineStrips3D on ``time``, one strip per frame through the base, joint 2,
-  joint 3 and the end effector of ``q_sim`` (:func:`optimizer.kinematics.joint_positions`), one
+  joint 3 and the end effector of ``q_sim`` (:func:`workcycle.optimizer.kinematics.joint_positions`), one
   frame every :data:`ARM_FRAME_PERIOD` and at the last step.
 * ``world/arm/joints``: Points3D on ``time``, the same 4 points per frame.
 * ``world/path/planned``, ``world/path/simulated``: static LineStrips3D, the end-effector path
@@ -81,9 +81,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from optimizer.kinematics import end_effector, joint_positions
-from optimizer.pso import IterLog
-from optimizer.scenario import Scenario
+from workcycle.optimizer.kinematics import end_effector, joint_positions
+from workcycle.optimizer.pso import IterLog
+from workcycle.optimizer.scenario import Scenario
 
 __all__ = ["write_recording", "APPLICATION_ID", "ARM_FRAME_PERIOD", "JOINTS", "time_nanos"]
 
@@ -209,7 +209,7 @@ def _blueprint() -> rrb.Blueprint:
     left = rrb.Vertical(arm, rrb.TextDocumentView(origin="summary", name="Summary"), row_shares=[3, 1])
     right = rrb.Tabs(joints, torques, tracking, search, candidates, active_tab=0)
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[1, 1]),
-                         rrb.TimePanel(timeline="time", expanded=True), collapse_panels=False)
+                         rrb.TimePanel(timeline="time", state="expanded"), collapse_panels=False)
 
 
 # -- content ----------------------------------------------------------------------------------
@@ -416,7 +416,7 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
     Args:
       path: the ``.rrd`` file to write; its folder must exist. An existing file is replaced.
       scenario: the scenario the cycle belongs to (arm, points A and B, name).
-      replay: a :class:`sim.replay.Replay` (or an object with the same attributes): ``time``
+      replay: a :class:`workcycle.sim.replay.Replay` (or an object with the same attributes): ``time``
         (n,) [s], ``q_plan``/``q_sim`` (n, 3) [rad], ``qd_plan``/``qd_sim`` (n, 3) [rad/s],
         ``tau_ff``/``tau_cmd``/``tau_applied``/``tau_required`` (n, 3) [N·m], ``ee_plan``/``ee_sim``
         (n, 3) [m], ``torque_limit`` (3,) [N·m], ``cycle_time`` [s], ``x`` (d,), d = 6 or 12 [rad/s, s].

@@ -4,14 +4,14 @@ On the planned trajectory of a decision vector x, sampled at the validation time
 random states (q, q̇, q̈) drawn with ``numpy.random.default_rng(seed)``, half on each elbow
 branch, it compares:
 
-* the analytic torque (:func:`optimizer.dynamics.inverse_dynamics`) with ``mj_inverse``'s
+* the analytic torque (:func:`workcycle.optimizer.dynamics.inverse_dynamics`) with ``mj_inverse``'s
   ``qfrc_inverse``;
 * the analytic bias c(q, q̇) + g(q) with ``qfrc_bias``;
 * the analytic gravity g(q) with ``qfrc_bias`` at zero velocity;
 * the analytic mass matrix with ``mj_fullM``.
 
-Both sides use the same :class:`~optimizer.params.ArmParams`; the MuJoCo side is the model
-:func:`sim.model.build_model` compiles from ``assets/arm.xml``, or from the scenario's MJCF when
+Both sides use the same :class:`~workcycle.optimizer.params.ArmParams`; the MuJoCo side is the model
+:func:`workcycle.sim.model.build_model` compiles from ``assets/arm.xml``, or from the scenario's MJCF when
 it names one (contacts off: random states may go through the floor). Per joint it reports the largest absolute difference and the relative
 difference, the largest absolute difference divided by the largest magnitude of the MuJoCo
 value over the same samples (a normwise relative error, which stays meaningful where a torque
@@ -25,8 +25,8 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from optimizer.dynamics import bias_forces, gravity_torque, inverse_dynamics, mass_matrix
-from optimizer.scenario import Scenario
+from workcycle.optimizer.dynamics import bias_forces, gravity_torque, inverse_dynamics, mass_matrix
+from workcycle.optimizer.scenario import Scenario
 
 from .model import _without_contacts, build_model
 from .pipeline import PAPER_RESULT
@@ -42,7 +42,7 @@ def default_x(scenario) -> np.ndarray:
     """The cycle regressed when none is named: the paper's x* where it fits the scenario (6
     numbers, a cycle that ends, settling included, within the replay's horizon), else the
     shortest synchronised motion of the problem (every joint starts at 0, all end together)."""
-    from optimizer.search import slack_map, synchronised_seeds
+    from workcycle.optimizer.search import slack_map, synchronised_seeds
 
     pr = scenario.problem
     if pr.dim == 6:

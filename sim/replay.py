@@ -3,8 +3,8 @@
 The analytic model says a cycle is feasible; the replay drives a MuJoCo model of the arm with
 torque-controlled motors and checks what the analytic model cannot see.
 
-**Simulation.** The plant is :func:`sim.model.build_model` of the scenario's arm (or of a
-perturbed :class:`~sim.model.Plant`), stepped at ``validation.timestep`` (1 ms by default, finer
+**Simulation.** The plant is :func:`workcycle.sim.model.build_model` of the scenario's arm (or of a
+perturbed :class:`~workcycle.sim.model.Plant`), stepped at ``validation.timestep`` (1 ms by default, finer
 than the plan's dt of 5 ms) from rest at A to t_k + ``validation.settle_time``.
 
 **Integrator: RK4.** The controller is digital: its torque is held over each step (zero-order
@@ -63,9 +63,9 @@ import math
 import mujoco
 import numpy as np
 
-from optimizer.dynamics import inverse_dynamics
-from optimizer.kinematics import end_effector
-from optimizer.scenario import Scenario, ValidationSettings
+from workcycle.optimizer.dynamics import inverse_dynamics
+from workcycle.optimizer.kinematics import end_effector
+from workcycle.optimizer.scenario import Scenario, ValidationSettings
 
 from .model import EE_SITE, Plant, mujoco_inverse
 

@@ -6,11 +6,11 @@ The comparison with MuJoCo's mj_inverse lives in test_regress.py.
 import numpy as np
 import pytest
 
-from optimizer.dynamics import (bias_forces, gravity_torque, inverse_dynamics, kinetic_energy,
+from workcycle.optimizer.dynamics import (bias_forces, gravity_torque, inverse_dynamics, kinetic_energy,
                                 mass_matrix, potential_energy)
-from optimizer.kinematics import joint_positions
-from optimizer.params import PAPER_ARM, ArmParams
-from optimizer.profile import scurve
+from workcycle.optimizer.kinematics import joint_positions
+from workcycle.optimizer.params import PAPER_ARM, ArmParams
+from workcycle.optimizer.profile import scurve
 
 _FD_STEP = 1e-6  # s
 _ENERGY_TOL = 1e-7  # W of ~100 W: O(h²·d³E/dt³) truncation, larger next to jerk kinks

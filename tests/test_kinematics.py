@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from optimizer.kinematics import UnreachableError, branch_of, end_effector, inverse_kinematics, joint_positions
-from optimizer.params import PAPER_ARM
+from workcycle.optimizer.kinematics import UnreachableError, branch_of, end_effector, inverse_kinematics, joint_positions
+from workcycle.optimizer.params import PAPER_ARM
 
 _TAB1 = 1e-3  # Tab. 1 prints 3 decimals
 _ROUNDTRIP = 1e-12  # round-off

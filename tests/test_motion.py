@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from optimizer.dynamics import inverse_dynamics
-from optimizer.objective import CONSTRAINTS_FREE
-from optimizer.profile import (CYCLOIDAL, MODELS, QUINTIC, SCURVE, TRAPEZOID, duration,
+from workcycle.optimizer.dynamics import inverse_dynamics
+from workcycle.optimizer.objective import CONSTRAINTS_FREE
+from workcycle.optimizer.profile import (CYCLOIDAL, MODELS, QUINTIC, SCURVE, TRAPEZOID, duration,
                                peak_acceleration, peak_jerk, trajectory)
-from optimizer.scenario import load
+from workcycle.optimizer.scenario import load
 
 _FD_STEP = 1e-6  # s, central differences
 _FD_TOL = 1e-6  # rad/s, rad/s²: O(h²·jerk) plus round-off / h
@@ -154,7 +154,7 @@ def test_free_shape_constraints_name_what_is_violated():
 
 
 def test_motion_models_from_a_scenario():
-    from optimizer.scenario import ScenarioError, loads
+    from workcycle.optimizer.scenario import ScenarioError, loads
 
     sc = loads('[motion]\nmodel = ["quintic", "scurve", "cycloidal"]\n')
     assert sc.problem.motion == ("quintic", "scurve", "cycloidal")

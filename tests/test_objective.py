@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from optimizer.dynamics import inverse_dynamics
-from optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
-from optimizer.pso import paper_h
-from optimizer.pso import paper_penalty as penalty
-from optimizer.scenario import load
+from workcycle.optimizer.dynamics import inverse_dynamics
+from workcycle.optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
+from workcycle.optimizer.pso import paper_h
+from workcycle.optimizer.pso import paper_penalty as penalty
+from workcycle.optimizer.scenario import load
 
 _PAPER_F = 4765.15  # eq. (18)
 _PAPER_F_REL = 2e-3  # issue: within 0.2 %

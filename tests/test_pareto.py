@@ -17,9 +17,9 @@ import pyarrow.compute as pc
 import pytest
 from rerun.chunk import RrdReader
 
-from optimizer.scenario import loads
-from sim import cli, pareto
-from sim.replay import validate
+from workcycle.optimizer.scenario import loads
+from workcycle.sim import cli, pareto
+from workcycle.sim.replay import validate
 
 # Low gravity gives an interior optimum (about 5.4 s) above the shortest feasible cycle (about
 # 4.2 s); the small budget keeps the test fast and the front still has at least two points.
@@ -227,7 +227,7 @@ def _fake_search(x_of):
 def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, where):
     sc, *_, doc = lowg
     monkeypatch.setattr(pareto, "_search", _fake_search(doc["front"][0]["x"]))
-    import sim.pipeline
+    import workcycle.sim.pipeline
 
     def boom(*a, **k):
         raise KeyboardInterrupt if where == "recording" else OSError("disk full")
@@ -235,7 +235,7 @@ def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, w
     if where == "recording":
         monkeypatch.setattr(pareto, "write_recording", boom)
     else:
-        monkeypatch.setattr(sim.pipeline, "versions", boom)
+        monkeypatch.setattr(workcycle.sim.pipeline, "versions", boom)
     with pytest.raises((KeyboardInterrupt, OSError)):
         pareto.run(sc, 1, tmp_path, points=2)
     assert list(tmp_path.iterdir()) == []

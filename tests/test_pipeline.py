@@ -8,15 +8,15 @@ import sys
 import numpy as np
 import pytest
 
-from optimizer.scenario import load, loads
-from sim import pipeline
+from workcycle.optimizer.scenario import load, loads
+from workcycle.sim import pipeline
 
 _TARGET_F = 4515.0  # issue 5: the chosen cycle has f <= 4515 (the paper published 4765.15)
 
 
 def _cli(*args, cwd=None):
     env = dict(os.environ, MUJOCO_GL="egl")
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True,
                           cwd=cwd, env=env)
 
 
@@ -65,12 +65,12 @@ def test_a_second_run_never_overwrites_the_first(default_run, tmp_path):
 @pytest.mark.parametrize("where", ["recording", "result"])
 def test_a_failure_while_writing_leaves_no_folder(tmp_path, monkeypatch, where):
     sc = load()
-    import sim.recording
+    import workcycle.sim.recording
 
     if where == "recording":
         def boom(*a, **k):
             raise KeyboardInterrupt
-        monkeypatch.setattr(sim.recording, "write_recording", boom)
+        monkeypatch.setattr(workcycle.sim.recording, "write_recording", boom)
     else:
         def boom(*a, **k):
             raise OSError("disk full")
@@ -86,7 +86,7 @@ def test_interrupt_leaves_no_folder(tmp_path):
     import time
 
     env = dict(os.environ, MUJOCO_GL="egl")
-    p = subprocess.Popen([sys.executable, "-m", "sim.cli", "run", "--out", str(tmp_path)],
+    p = subprocess.Popen([sys.executable, "-m", "workcycle.sim.cli", "run", "--out", str(tmp_path)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     time.sleep(2.5)
     p.send_signal(signal.SIGINT)
@@ -139,7 +139,7 @@ def test_missing_scenario_file_exit_2(tmp_path):
 
 def test_candidates_are_distinct_and_sorted():
     sc = load()
-    from optimizer.search import optimize
+    from workcycle.optimizer.search import optimize
 
     res = optimize(sc.problem, np.random.default_rng(0), "default", max_evaluations=6000)
     xs = pipeline.candidates_from_history(sc.problem, res.history)
@@ -171,7 +171,7 @@ def test_sigterm_leaves_no_folder(tmp_path):
     import time
 
     env = dict(os.environ, MUJOCO_GL="egl")
-    p = subprocess.Popen([sys.executable, "-m", "sim.cli", "run", "--out", str(tmp_path)],
+    p = subprocess.Popen([sys.executable, "-m", "workcycle.sim.cli", "run", "--out", str(tmp_path)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 60
     while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the staging folder

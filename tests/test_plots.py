@@ -8,10 +8,10 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from optimizer.scenario import load  # noqa: E402
-from optimizer.search import optimize  # noqa: E402
-from sim.plots import FILES, MISSING_MATPLOTLIB, write_plots  # noqa: E402
-from sim.replay import replay as run_replay  # noqa: E402
+from workcycle.optimizer.scenario import load  # noqa: E402
+from workcycle.optimizer.search import optimize  # noqa: E402
+from workcycle.sim.plots import FILES, MISSING_MATPLOTLIB, write_plots  # noqa: E402
+from workcycle.sim.replay import replay as run_replay  # noqa: E402
 
 # A feasible cycle of the paper's scenario near the optimum.
 X_FEASIBLE = np.array([0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])

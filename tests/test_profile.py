@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from optimizer.profile import phase, scurve, timing
+from workcycle.optimizer.profile import phase, scurve, timing
 
 _FD_STEP = 1e-6  # s, central differences
 _FD_TOL = 1e-6  # rad/s, rad/s²: O(h²·jerk) plus round-off / h

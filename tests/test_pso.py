@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from optimizer.pso import (DefaultSettings, PaperSettings, Status, better, default_pso,
+from workcycle.optimizer.pso import (DefaultSettings, PaperSettings, Status, better, default_pso,
                            paper_pso)
 
 _OPT_TOL = 1e-6  # distance to a known optimum after a converged default search

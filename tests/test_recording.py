@@ -6,11 +6,11 @@ import pyarrow.compute as pc
 import pytest
 from rerun.chunk import RrdReader
 
-from optimizer.kinematics import end_effector, joint_positions
-from optimizer.scenario import load
-from optimizer.search import optimize
-from sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, time_nanos, write_recording
-from sim.replay import validate
+from workcycle.optimizer.kinematics import end_effector, joint_positions
+from workcycle.optimizer.scenario import load
+from workcycle.optimizer.search import optimize
+from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, time_nanos, write_recording
+from workcycle.sim.replay import validate
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
 # v3 = 0.60907 would exceed joint 3's limit by 0.4 mN·m), and one that overloads joint 3.
@@ -206,7 +206,7 @@ def test_bad_input_leaves_no_file(run, tmp_path):
 
 
 def test_failure_while_logging_removes_the_file(run, tmp_path, monkeypatch):
-    import sim.recording
+    import workcycle.sim.recording
 
     sc, replay, history, candidates, *_ = run
     seen = []
@@ -215,7 +215,7 @@ def test_failure_while_logging_removes_the_file(run, tmp_path, monkeypatch):
         seen.append((tmp_path / "r.rrd").exists())  # the file is open by now
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(sim.recording, "_log_search", boom)
+    monkeypatch.setattr(workcycle.sim.recording, "_log_search", boom)
     with pytest.raises(RuntimeError, match="boom"):
         write_recording(tmp_path / "r.rrd", sc, replay, history, candidates)
     assert seen == [True]

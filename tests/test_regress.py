@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from optimizer.scenario import load
-from sim.cli import main
-from sim.model import build_model
-from sim.regress import PAPER_X, _compare_all, random_states, regress
+from workcycle.optimizer.scenario import load
+from workcycle.sim.cli import main
+from workcycle.sim.model import build_model
+from workcycle.sim.regress import PAPER_X, _compare_all, random_states, regress
 
 # Both sides are exact closed forms of the same rigid-body dynamics: only round-off may separate
 # them. Torques peak near 400 N·m on the random states, so 1e-9 N·m leaves ~1e3 x double

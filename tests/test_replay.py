@@ -8,12 +8,12 @@ import json
 import numpy as np
 import pytest
 
-from optimizer.dynamics import inverse_dynamics
-from optimizer.scenario import load, loads
-from sim.cli import main
-from sim.model import Plant
-from sim.regress import PAPER_X
-from sim.replay import (
+from workcycle.optimizer.dynamics import inverse_dynamics
+from workcycle.optimizer.scenario import load, loads
+from workcycle.sim.cli import main
+from workcycle.sim.model import Plant
+from workcycle.sim.regress import PAPER_X
+from workcycle.sim.replay import (
     Check,
     PerturbationRanges,
     assess,

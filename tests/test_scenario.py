@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from optimizer.params import PAPER_ARM
-from optimizer.scenario import DEFAULT_SCENARIO, ScenarioError, load, loads, to_toml
+from workcycle.optimizer.params import PAPER_ARM
+from workcycle.optimizer.scenario import DEFAULT_SCENARIO, ScenarioError, load, loads, to_toml
 
 _TAB1 = 1e-3  # rad, Tab. 1 prints 3 decimals
 
@@ -108,7 +108,7 @@ def test_missing_file():
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 X_PAPER = "0.477,0.596,0.608,1.254,0.0,1.849"

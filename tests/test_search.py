@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from optimizer.scenario import load
-from optimizer.search import optimize, slack_map, synchronised_seeds
+from workcycle.optimizer.scenario import load
+from workcycle.optimizer.search import optimize, slack_map, synchronised_seeds
 
 _TARGET_F = 4515.0  # issue 3: feasible with f <= 4515 in at least 19 of 20 seeds
 _TARGET_TK = 6.1  # s, "t_k close to 6.1 s"
@@ -65,7 +65,7 @@ def test_synchronised_seeds_start_together_and_end_together(scenario):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True)
 
 
 def test_optimize_cli_json_is_reproducible():
@@ -95,8 +95,8 @@ _FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the s
 
 
 def test_free_shape_search_meets_its_target_and_validates():
-    from optimizer.scenario import DEFAULT_SCENARIO
-    from sim.replay import validate
+    from workcycle.optimizer.scenario import DEFAULT_SCENARIO
+    from workcycle.sim.replay import validate
 
     sc = load(DEFAULT_SCENARIO.parent / "free_shape.toml")
     assert sc.problem.shape_free and sc.problem.dim == 12
