@@ -11,12 +11,13 @@ import numba
 import numpy as np
 
 from workcycle.optimizer.scenario import load
+from workcycle.optimizer.paper import PAPER_X
 
 
 def main(repeats: int = 50) -> None:
     pr = load().problem
     rng = np.random.default_rng(0)
-    x_star = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+    x_star = PAPER_X
     xs = np.abs(x_star * (1 + 0.01 * rng.standard_normal((500, 6))))
     t0 = time.perf_counter()
     pr.evaluate(xs[:2])

@@ -12,11 +12,12 @@ import numpy as np
 
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
+from workcycle.optimizer.paper import PAPER_X
 
 
 def main(seeds: int = 5) -> None:
     sc = load()
-    x_star = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+    x_star = PAPER_X
     for n in (1, 500):  # the single-threaded and the threaded kernel
         t0 = time.perf_counter()
         sc.problem.evaluate(np.tile(x_star, (n, 1)))

@@ -23,17 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from workcycle.optimizer.objective import Problem
+from workcycle.optimizer.paper import PAPER_RESULT, PAPER_X
 from workcycle.optimizer.scenario import Scenario, load, to_toml
 
-__all__ = ["PAPER_RESULT", "Candidate", "RunResult", "candidates_from_history", "run",
+__all__ = ["Candidate", "RunResult", "candidates_from_history", "run",
            "is_paper_problem", "versions", "run_stem", "prepare_out", "staging_folder"]
 
-#: The paper's published optimum, eq. (18).
-PAPER_RESULT = {
-    "x": [0.477, 0.596, 0.608, 1.254, 0.0, 1.849],
-    "f": 4765.15,
-    "cycle_time": 7.98,
-}
 
 #: Candidates closer than this in the box-normalised decision space count as one.
 DISTINCT = 1e-3
@@ -247,7 +242,7 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
     if is_paper_problem(sc.problem):
         from workcycle.sim.replay import validate
 
-        px = np.array(PAPER_RESULT["x"])
+        px = PAPER_X
         pev = sc.problem.evaluate(px, refine="all")
         prep = validate(sc, px, keep_replay=False)
         paper = {**PAPER_RESULT, "f_here": float(pev.f[0]), "cycle_time_here": float(pev.cycle_time[0]),

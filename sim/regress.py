@@ -29,13 +29,12 @@ from workcycle.optimizer.dynamics import bias_forces, gravity_torque, inverse_dy
 from workcycle.optimizer.scenario import Scenario
 
 from .model import _without_contacts, build_model
-from .pipeline import PAPER_RESULT
+from workcycle.optimizer.paper import PAPER_X
 
-__all__ = ["PAPER_X", "default_x", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
+__all__ = ["default_x", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
            "random_states", "mujoco_terms", "regress"]
 
 #: The paper's published optimum x* (eq. 18, spec §7): v [rad/s], t [s].
-PAPER_X = np.array(PAPER_RESULT["x"])
 
 
 def default_x(scenario) -> np.ndarray:

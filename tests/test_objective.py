@@ -11,9 +11,9 @@ from workcycle.optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROU
 from workcycle.optimizer.pso import paper_h
 from workcycle.optimizer.pso import paper_penalty as penalty
 from workcycle.optimizer.scenario import load
+from workcycle.optimizer.paper import PAPER_F, PAPER_X
 
-_PAPER_F = 4765.15  # eq. (18)
-_PAPER_F_REL = 2e-3  # issue: within 0.2 %
+PAPER_F_REL = 2e-3  # issue: within 0.2 %
 _TK_TOL = 1e-3  # s
 _PEAK_TOL = 0.02  # N·m, spec: "about (5.46, 50.01, 30.02)"
 _KERNEL_REL = 1e-11  # compiled vs NumPy: same formulas, different operation order
@@ -22,7 +22,7 @@ _FINE_GAP = 1e-5  # N·m: |M̈|·(fine dt)²/8 with |M̈| < 1e5 N·m/s²
 _ROUNDOFF = 1e-9  # N·m
 _SIMPSON_KINKS = 0.01  # N²·m²·s: O(h²) error at the jerk kinks of the profile
 
-X_PAPER = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])
+X_PAPER = PAPER_X
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def _reference(problem, x, dt):
 
 def test_paper_optimum_reproduces_eq18(problem):
     ev = problem.evaluate(X_PAPER, refine="all")
-    assert ev.f[0] == pytest.approx(_PAPER_F, rel=_PAPER_F_REL)
+    assert ev.f[0] == pytest.approx(PAPER_F, rel=PAPER_F_REL)
     assert ev.cycle_time[0] == pytest.approx(7.977, abs=_TK_TOL)
     np.testing.assert_allclose(ev.peak_torque[0], [5.46, 50.01, 30.02], atol=_PEAK_TOL)
     np.testing.assert_allclose(ev.sampled_peak[0], [5.46, 50.01, 30.02], atol=_PEAK_TOL)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.profile import phase, scurve, timing
 
 _FD_STEP = 1e-6  # s, central differences
@@ -16,7 +17,7 @@ Q_B = np.array([1.004, 0.507, 1.676])
 S = Q_B - Q_A
 TA = np.array([0.05, 0.03, 0.07])
 TZ = np.array([0.1, 0.0, 0.2])
-X = np.array([[0.477, 0.596, 0.608, 1.254, 0.0, 1.849], [1.1, 0.3, 0.9, 0.0, 0.5, 0.2]])
+X = np.array([PAPER_X, [1.1, 0.3, 0.9, 0.0, 0.5, 0.2]])
 
 
 def _breakpoints(x):

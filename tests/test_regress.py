@@ -10,7 +10,8 @@ import pytest
 from workcycle.optimizer.scenario import load
 from workcycle.sim.cli import main
 from workcycle.sim.model import build_model
-from workcycle.sim.regress import PAPER_X, _compare_all, random_states, regress
+from workcycle.optimizer.paper import PAPER_X
+from workcycle.sim.regress import _compare_all, random_states, regress
 
 # Both sides are exact closed forms of the same rigid-body dynamics: only round-off may separate
 # them. Torques peak near 400 N·m on the random states, so 1e-9 N·m leaves ~1e3 x double

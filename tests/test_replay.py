@@ -12,7 +12,7 @@ from workcycle.optimizer.dynamics import inverse_dynamics
 from workcycle.optimizer.scenario import load, loads
 from workcycle.sim.cli import main
 from workcycle.sim.model import Plant
-from workcycle.sim.regress import PAPER_X
+from workcycle.optimizer.paper import PAPER_X
 from workcycle.sim.replay import (
     Check,
     PerturbationRanges,

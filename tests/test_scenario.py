@@ -9,6 +9,7 @@ import pytest
 
 from workcycle.optimizer.params import PAPER_ARM
 from workcycle.optimizer.scenario import DEFAULT_SCENARIO, ScenarioError, load, loads, to_toml
+from workcycle.optimizer.paper import PAPER_X
 
 _TAB1 = 1e-3  # rad, Tab. 1 prints 3 decimals
 
@@ -111,7 +112,7 @@ def _cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
-X_PAPER = "0.477,0.596,0.608,1.254,0.0,1.849"
+X_PAPER = ",".join(map(str, PAPER_X))
 
 
 @pytest.mark.parametrize("text,message", [b for b in BAD if b[1] is not None][:6])

@@ -9,12 +9,12 @@ import pytest
 
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize, slack_map, synchronised_seeds
+from workcycle.optimizer.paper import PAPER_CYCLE_TIME, PAPER_F
 
 _TARGET_F = 4515.0  # issue 3: feasible with f <= 4515 in at least 19 of 20 seeds
 _TARGET_TK = 6.1  # s, "t_k close to 6.1 s"
 _TK_CLOSE = 0.1  # s
-_PAPER_F = 4765.15  # eq. (18)
-_PAPER_TK = 7.98  # s
+
 
 
 @pytest.fixture(scope="module")
@@ -39,8 +39,8 @@ def test_paper_search_lands_in_the_papers_basin(scenario):
     r = optimize(scenario.problem, np.random.default_rng(0), "paper", search=scenario.search)
     ev = scenario.problem.evaluate(r.x, refine="all")
     assert r.evaluations == 500 * 75
-    assert ev.f[0] == pytest.approx(_PAPER_F, rel=0.005)
-    assert ev.cycle_time[0] == pytest.approx(_PAPER_TK, abs=0.05)
+    assert ev.f[0] == pytest.approx(PAPER_F, rel=0.005)
+    assert ev.cycle_time[0] == pytest.approx(PAPER_CYCLE_TIME, abs=0.05)
     np.testing.assert_allclose(r.x[[1, 2, 5]], [0.596, 0.608, 1.849], atol=0.005)
 
 
