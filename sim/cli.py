@@ -1,26 +1,48 @@
-"""The ``workcycle`` command line.
+"""The ``workcycle`` command line: parsers, printing, and the mapping of outcomes to exit codes.
 
-Exit status: 0 success (or a passing verdict), 1 a failing verdict, 2 bad input. Bad input gets
-one line on stderr, ``workcycle: error: <field>: <reason>``, and no traceback.
+Nothing imports this module. The jobs it calls raise
+:class:`~workcycle.optimizer.errors.InputError` for bad input, naming the field or argument;
+only here are those names turned into flags (``x`` -> ``--x``).
+
+Exit status:
+
+* 0: success, or a passing verdict;
+* 1: a failing verdict (no candidate validates, infeasible, beyond tolerance);
+* 2: bad input: one line on stderr, ``workcycle: error: <field>: <reason>``, no traceback, and
+  nothing written;
+* 70: a bug: an unexpected exception, shown with its traceback;
+* 130: interrupted (Ctrl-C); 128 + N: terminated by signal N.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
+import signal
 import sys
+import traceback
 from pathlib import Path
 
-import numpy as np
+from workcycle.optimizer.errors import InputError
+from workcycle.optimizer.names import x_form
+from workcycle.optimizer.scenario import ASSETS, SEED_MAX, shipped_scenarios
+from workcycle.sim import jobs, pareto_job, pipeline, text
+from workcycle.sim.jsonio import dumps
+from workcycle.sim.pareto import POINTS
+from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE, default_x, format_regression, regress
+from workcycle.sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
+                                  validate)
+from workcycle.sim.rundir import remove_staging
 
-from workcycle.optimizer.scenario import SEED_MAX, Scenario, ScenarioError
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 70, 130
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+#: Help of every command's scenario argument.
+SCENARIO_HELP = "scenario TOML, or the name of a shipped one (workcycle scenarios); default: paper"
 
 
 class UsageError(Exception):
-    """Bad input from the command line; the message is one line."""
+    """Bad input from the command line itself (argparse); the message is one line."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,133 +50,109 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def load_scenario(path: str | None) -> Scenario:
-    """Load a scenario, reading the arm and its torque limits from an MJCF when it names one."""
-    from workcycle.optimizer import scenario
-
-    def arm_from_mjcf(p: Path):
-        from workcycle.sim.model import arm_from_mjcf
-
-        return arm_from_mjcf(p)
-
-    return scenario.load(path, arm_from_mjcf=arm_from_mjcf)
+def _flag(args, field: str) -> str:
+    """The name the user gave a library field on this command line."""
+    if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
+        return "--result"
+    if field in ("x", "result", "out", "points", "plots", "samples", "seed"):
+        return "--" + field
+    return field
 
 
-#: Help of every command's scenario argument.
-SCENARIO_HELP = "scenario TOML, or the name of a shipped one (workcycle scenarios); default: paper"
+def _title(sc) -> str:
+    return f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else "")
 
 
+# -- the commands -----------------------------------------------------------------------------
 def cmd_scenarios(args) -> int:
     """List the shipped scenarios: the names `workcycle run NAME` takes."""
-    from workcycle.optimizer import scenario
-
-    rows = []
-    for name, path in scenario.shipped_scenarios().items():
-        sc = load_scenario(str(path))
-        rows.append({"name": name, "description": sc.description, "path": str(path)})
+    rows = [{"name": name, "description": jobs.load_scenario(path).description, "path": path}
+            for name, path in shipped_scenarios().items()]
     if args.json:
         print(dumps(rows))
     else:
         width = max(len(r["name"]) for r in rows)
         for r in rows:
             print(f"{r['name']:<{width}}  {r['description']}")
-        print(f"(files in {scenario.ASSETS}; `workcycle run NAME` runs one)")
+        print(f"(files in {ASSETS}; `workcycle run NAME` runs one)")
     return EXIT_OK
-
-
-#: How a decision vector is written on the command line, by its length.
-X_FORMS = {6: "v1,v2,v3,t1,t2,t3", 12: "v1,v2,v3,t1,t2,t3,ta1,ta2,ta3,tz1,tz2,tz3"}
-
-
-def parse_x(text: str, option: str = "--x", dim: int = 6) -> np.ndarray:
-    """A decision vector of ``dim`` numbers from comma-separated text."""
-    parts = text.split(",")
-    if len(parts) != dim:
-        raise UsageError(f"{option}: expected {dim} comma-separated numbers {X_FORMS[dim]}, got {len(parts)}")
-    try:
-        x = np.array([float(p) for p in parts])
-    except ValueError:
-        raise UsageError(f"{option}: not a number in {text!r}") from None
-    if not np.all(np.isfinite(x)):
-        raise UsageError(f"{option}: values must be finite, got {text!r}")
-    return x
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(type(o))
-
-
-def dumps(obj) -> str:
-    return json.dumps(obj, default=_json_default, indent=2, allow_nan=False)
-
-
-# -- evaluate ---------------------------------------------------------------------------------
-def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
-    """Everything `workcycle evaluate` reports about one decision vector."""
-    pr = sc.problem
-    ev = pr.evaluate(x, refine="all")
-    tm = pr.timing(x[None, :])
-    return {
-        "x": x,
-        "f": float(ev.f[0]),
-        "cycle_time": float(ev.cycle_time[0]),
-        "P": ev.P[0],
-        "peak_torque": ev.peak_torque[0],
-        "peak_time": ev.peak_time[0],
-        "sampled_peak_torque": ev.sampled_peak[0],
-        "torque_limit": pr.torque_limit,
-        "effective_torque_limit": pr.effective_torque_limit,
-        "feasible": bool(ev.feasible[0]),
-        "violations": ev.violations(0),
-        "q_start": pr.q_start,
-        "q_end": pr.q_end,
-        "path": pr.path,
-        "duration": tm.duration[0],
-        "cruise_time": tm.cruise[0],
-    }
-
-
-def format_evaluation(sc: Scenario, r: dict) -> str:
-    x = r["x"]
-    lines = [
-        f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else ""),
-        "joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i",
-    ]
-    for i in range(3):
-        lines.append(
-            f"  {i + 1}   {r['path'][i]:+7.4f}   {x[i]:9.4f}   {x[3 + i]:9.4f}   {r['duration'][i]:10.4f}"
-            f"   {r['peak_torque'][i]:9.4f} / {r['torque_limit'][i]:<8.4g}   {r['P'][i]:10.3f}"
-        )
-    lines.append(f"f = {r['f']:.3f}   t_k = {r['cycle_time']:.4f} s")
-    lines.append(verdict_line(r))
-    return "\n".join(lines)
-
-
-def verdict_line(r: dict) -> str:
-    """The analytic verdict of a report with keys feasible and violations."""
-    if r["feasible"]:
-        return "verdict: feasible"
-    viol = ", ".join(f"{k} by {v:.4g}" for k, v in r["violations"].items())
-    return f"verdict: infeasible ({viol})"
 
 
 def cmd_evaluate(args) -> int:
-    sc = load_scenario(args.scenario)
-    x = parse_x(args.x, dim=sc.problem.dim)
-    r = evaluation_report(sc, x)
-    print(dumps(r) if args.json else format_evaluation(sc, r))
+    sc = jobs.load_scenario(args.scenario)
+    x = jobs.parse_x(args.x, dim=sc.problem.dim)
+    r = jobs.evaluation_report(sc, x)
+    print(dumps(r) if args.json else text.format_evaluation(sc, r))
     return EXIT_OK
 
 
-# -- optimize ---------------------------------------------------------------------------------
+def cmd_optimize(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    seed = sc.seed if args.seed is None else args.seed
+    algorithm = args.algorithm or sc.search.algorithm
+    res, elapsed = jobs.run_search(sc, seed, algorithm, args.particles, args.iterations,
+                                   progress=not args.json and sys.stderr.isatty())
+    rep = jobs.optimization_report(sc, res, seed, elapsed)
+    print(dumps(rep) if args.json else text.format_optimization(sc, rep))
+    return EXIT_OK if rep["feasible"] else EXIT_FAIL
+
+
+def cmd_regress(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    x = jobs.parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc)
+    r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
+                mass_tolerance=args.mass_tolerance)
+    print(dumps(r.to_dict()) if args.json else format_regression(r))
+    return EXIT_OK if r.passed else EXIT_FAIL
+
+
+def cmd_validate(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    x = (jobs.parse_x(args.x, dim=sc.problem.dim) if args.x is not None
+         else jobs.read_result_x(args.result, sc.problem.dim))
+    ranges = PerturbationRanges(payload=args.perturb_payload, damping=args.perturb_damping,
+                                friction=args.perturb_friction, armature=args.perturb_armature)
+    report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
+    rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
+                     open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb else None)
+    if args.json:
+        out = report.to_dict()
+        if rb is not None:
+            out["perturbed"] = rb.to_dict()
+        print(dumps(out))
+    else:
+        print(format_validation(report, _title(sc)))
+        if rb is not None:
+            print(format_robustness(rb))
+    ok = report.passed and (rb is None or rb.passed == rb.plants)
+    return EXIT_OK if ok else EXIT_FAIL
+
+
+def _folder_job_args(args):
+    """Check --out, load the scenario and choose the seed: what run and pareto do first."""
+    if not args.out.strip():
+        raise InputError("out", "must name a folder")
+    sc = jobs.load_scenario(args.scenario)
+    return sc, (sc.seed if args.seed is None else args.seed), Path(args.out)
+
+
+def cmd_run(args) -> int:
+    sc, seed, out = _folder_job_args(args)
+    r = pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
+                     progress=not args.json and sys.stderr.isatty())
+    print(dumps(r.document) if args.json else text.format_run(sc, r))
+    return EXIT_OK if r.chosen is not None else EXIT_FAIL
+
+
+def cmd_pareto(args) -> int:
+    sc, seed, out = _folder_job_args(args)
+    r = pareto_job.run(sc, seed, out, points=args.points, plots=args.plots,
+                       progress=not args.json and sys.stderr.isatty())
+    print(dumps(r.document) if args.json else text.format_front(sc, r))
+    return EXIT_OK if r.passed else EXIT_FAIL
+
+
+# -- the parsers ------------------------------------------------------------------------------
 def _whole_number(minimum: int, maximum: int):
     """An argparse type: a whole number in [minimum, maximum] (argparse names the option)."""
 
@@ -180,103 +178,6 @@ _particles = _whole_number(2, 100_000)
 _iterations = _whole_number(1, 1_000_000)
 
 
-class Progress:
-    """A one-line progress bar on stderr, drawn only on a terminal."""
-
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled, self.last = max(total, 1), enabled, -1
-
-    def __call__(self, log) -> None:
-        if not self.enabled:
-            return
-        frac = min(log.evaluations / self.total, 1.0)
-        pct = int(frac * 100)
-        if pct == self.last:
-            return
-        self.last = pct
-        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
-        state = "feasible" if log.best_feasible else "infeasible"
-        sys.stderr.write(f"\r[{bar}] {pct:3d}%  best f {log.best_f:10.2f} ({state})")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        """Erase the bar: the search may stop before its budget, and the summary follows."""
-        if self.enabled and self.last >= 0:
-            sys.stderr.write("\r\033[K")
-            sys.stderr.flush()
-
-
-def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iterations=None,
-               progress: bool = False):
-    """Run the scenario's search; returns (PSOResult, wall seconds)."""
-    import time
-
-    from workcycle.optimizer.search import optimize
-
-    budget = sc.search.max_evaluations
-    if algorithm == "paper":
-        budget = min(budget, (particles or sc.search.particles) * (iterations or sc.search.iterations))
-    bar = Progress(budget, progress)
-    t0 = time.perf_counter()
-    try:
-        try:
-            res = optimize(sc.problem, np.random.default_rng(seed), algorithm, particles=particles,
-                           iterations=iterations, search=sc.search, callback=bar)
-        except ValueError as e:  # a budget too small for the swarm
-            raise UsageError(f"search.{e}") from None
-    finally:
-        bar.close()
-    return res, time.perf_counter() - t0
-
-
-def optimization_report(sc: Scenario, res, seed: int, elapsed: float) -> dict:
-    r = evaluation_report(sc, res.x)
-    return {
-        "x": res.x,
-        "f": r["f"],
-        "cycle_time": r["cycle_time"],
-        "peak_torque": r["peak_torque"],
-        "torque_limit": r["torque_limit"],
-        "feasible": r["feasible"],
-        "violations": r["violations"],
-        "evaluations": res.evaluations,
-        "iterations": res.iterations,
-        "status": res.status.name.lower(),
-        "stop_reason": res.status.message,
-        "seed": seed,
-        "algorithm": res.algorithm,
-        "scenario": sc.name,
-        "elapsed_s": elapsed,
-        "history": [h.as_dict() for h in res.history],
-    }
-
-
-def format_optimization(sc: Scenario, rep: dict) -> str:
-    x = rep["x"]
-    lines = [
-        f"scenario {sc.name}, algorithm {rep['algorithm']}, seed {rep['seed']}: "
-        f"{rep['evaluations']} evaluations in {rep['elapsed_s']:.2f} s ({rep['stop_reason']})",
-        "x = " + ",".join(f"{a:.6g}" for a in x) + f"   ({X_FORMS[len(x)]} [rad/s, s])",
-        f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
-        "peak |M| / limit [N·m]: " + "   ".join(
-            f"M{i + 1} {p:.4f} / {lim:g}" for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"]))),
-        verdict_line(rep),
-    ]
-    return "\n".join(lines)
-
-
-def cmd_optimize(args) -> int:
-    sc = load_scenario(args.scenario)
-    seed = sc.seed if args.seed is None else args.seed
-    algorithm = args.algorithm or sc.search.algorithm
-    res, elapsed = run_search(sc, seed, algorithm, args.particles, args.iterations,
-                              progress=not args.json and sys.stderr.isatty())
-    rep = optimization_report(sc, res, seed, elapsed)
-    print(dumps(rep) if args.json else format_optimization(sc, rep))
-    return EXIT_OK if rep["feasible"] else EXIT_FAIL
-
-
-# -- regress and validate (the MuJoCo harness) ------------------------------------------------
 def _amount(positive: bool = False, hi: float | None = None):
     """An argparse type: a finite number >= 0 (> 0 if positive, <= hi if given)."""
 
@@ -294,86 +195,8 @@ def _amount(positive: bool = False, hi: float | None = None):
     return parse
 
 
-def read_result_x(path: str, dim: int = 6) -> np.ndarray:
-    """x from a JSON file with a key "x" (``workcycle optimize --json``, a run's result.json)."""
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UsageError(f"--result: no such file {str(p)!r}") from None
-    except IsADirectoryError:
-        raise UsageError(f"--result: {str(p)!r} is a folder, not a file") from None
-    except UnicodeDecodeError:
-        raise UsageError(f"--result: {str(p)!r} is not UTF-8 text") from None
-    except json.JSONDecodeError as e:
-        raise UsageError(f"--result: {str(p)!r} is not JSON: {e.msg} at line {e.lineno}") from None
-    except (RecursionError, ValueError):  # nesting too deep, or an integer too long to parse
-        raise UsageError(f"--result: {str(p)!r} is not JSON this tool can read") from None
-    except OSError as e:
-        raise UsageError(f"--result: cannot read {str(p)!r}: {e.strerror}") from None
-    if not isinstance(data, dict) or "x" not in data:
-        raise UsageError(f"--result: {str(p)!r} has no key \"x\"")
-    x = data["x"]
-
-    def finite(v):
-        try:
-            return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-        except OverflowError:  # an integer beyond float range
-            return False
-
-    if not isinstance(x, list) or len(x) != dim or not all(finite(v) for v in x):
-        raise UsageError(f"--result: x in {str(p)!r} must be a list of {dim} finite numbers, "
-                         f"got {str(x)[:80]}")
-    return np.array(x, dtype=float)
-
-
-def cmd_regress(args) -> int:
-    from workcycle.sim.regress import default_x, format_regression, regress
-
-    sc = load_scenario(args.scenario)
-    x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc)
-    try:
-        r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
-                    mass_tolerance=args.mass_tolerance)
-    except ValueError as e:
-        raise UsageError(str(e)) from None
-    print(dumps(r.to_dict()) if args.json else format_regression(r))
-    return EXIT_OK if r.passed else EXIT_FAIL
-
-
-def cmd_validate(args) -> int:
-    from workcycle.sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
-                            validate)
-
-    sc = load_scenario(args.scenario)
-    x = (parse_x(args.x, dim=sc.problem.dim) if args.x is not None
-         else read_result_x(args.result, sc.problem.dim))
-    ranges = PerturbationRanges(payload=args.perturb_payload, damping=args.perturb_damping,
-                                friction=args.perturb_friction, armature=args.perturb_armature)
-    try:
-        report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
-        rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
-                         open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb else None)
-    except ValueError as e:
-        raise UsageError(str(e)) from None
-    if args.json:
-        out = report.to_dict()
-        if rb is not None:
-            out["perturbed"] = rb.to_dict()
-        print(dumps(out))
-    else:
-        title = f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else "")
-        print(format_validation(report, title))
-        if rb is not None:
-            print(format_robustness(rb))
-    ok = report.passed and (rb is None or rb.passed == rb.plants)
-    return EXIT_OK if ok else EXIT_FAIL
-
-
-def add_harness_commands(sub) -> None:
+def _add_harness_commands(sub) -> None:
     """Register ``regress`` and ``validate``."""
-    from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE
-
     r = sub.add_parser("regress", help="compare the analytic model with MuJoCo's dynamics",
                        description="Compare the analytic torque, bias, gravity and mass matrix with "
                                    "MuJoCo's on x's planned trajectory and on random states. Exit 0 "
@@ -398,7 +221,7 @@ def add_harness_commands(sub) -> None:
                                    "passes), 1 if not, 2 on bad input.")
     v.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     src = v.add_mutually_exclusive_group(required=True)
-    src.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s]")
+    src.add_argument("--x", help=f"{x_form(6)} [rad/s, s], or 12 numbers with a free shape")
     src.add_argument("--result", metavar="FILE", help='JSON file with a key "x" (optimize --json, result.json)')
     v.add_argument("--open-loop", action="store_true", help="feed-forward only, no PD (a diagnostic)")
     v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
@@ -419,50 +242,30 @@ def add_harness_commands(sub) -> None:
     v.set_defaults(func=cmd_validate)
 
 
-# -- run --------------------------------------------------------------------------------------
-def run_folder_job(args, job):
-    """What every command that writes a run folder does first and last: check --out, load the
-    scenario, choose the seed, then ``job(scenario, seed, out)``, turning its "--option: ..."
-    ValueErrors into usage errors. Returns (scenario, job's result)."""
-    if not args.out.strip():
-        raise UsageError("--out: must name a folder")
-    sc = load_scenario(args.scenario)
-    seed = sc.seed if args.seed is None else args.seed
-    try:
-        return sc, job(sc, seed, Path(args.out))
-    except ValueError as e:
-        if str(e).startswith("--"):
-            raise UsageError(str(e)) from None
-        raise
+def _add_pareto_command(sub) -> None:
+    p = sub.add_parser(
+        "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
+        description="Sweep the cycle-time cap from just above the shortest cycle the velocity limits "
+                    "allow to a little above the optimum's cycle time, optimise each cap, keep the "
+                    "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
+                    "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
+    p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
+                   help=f"number of caps swept, >= 2 (default {POINTS})")
+    p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
+    p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
+    p.add_argument("--plots", action="store_true", help="also write front.png (needs workcycle[plots])")
+    p.add_argument("--json", action="store_true", help="print front.json instead of the table")
+    p.set_defaults(func=cmd_pareto)
 
 
-def cmd_run(args) -> int:
-    from workcycle.sim import pipeline
-
-    def job(sc, seed, out):
-        if args.plots:
-            from workcycle.sim.plots import MISSING_MATPLOTLIB
-
-            try:
-                import matplotlib  # noqa: F401
-            except ImportError:
-                raise UsageError(MISSING_MATPLOTLIB) from None
-        return pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
-                            progress=not args.json and sys.stderr.isatty())
-
-    sc, r = run_folder_job(args, job)
-    print(dumps(r.document) if args.json else pipeline.format_summary(sc, r))
-    return EXIT_OK if r.chosen is not None else EXIT_FAIL
-
-
-# -- entry point ------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="workcycle", description="Optimise a 3R work cycle and prove it in MuJoCo.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     e = sub.add_parser("evaluate", help="evaluate one decision vector x on the analytic model")
     e.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
-    e.add_argument("--x", required=True, help="v1,v2,v3,t1,t2,t3 [rad/s, s]")
+    e.add_argument("--x", required=True, help=f"{x_form(6)} [rad/s, s], or 12 numbers with a free shape")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.set_defaults(func=cmd_evaluate)
 
@@ -490,50 +293,48 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print one JSON list")
     s.set_defaults(func=cmd_scenarios)
 
-    add_harness_commands(sub)
-    from workcycle.sim.pareto import add_command as add_pareto  # the cost-time front (issue 6)
-
-    add_pareto(sub)
+    _add_harness_commands(sub)
+    _add_pareto_command(sub)
     return p
 
 
+# -- the entry point --------------------------------------------------------------------------
 def _terminate(signum, frame):
     """SIGTERM (e.g. a cancelled CI job): remove any unfinished run folder and exit at once.
 
     Raising an exception here instead could be swallowed when the signal lands inside a
     callback from compiled code, and the run would go on.
     """
-    import os
-
-    from workcycle.sim.pipeline import remove_staging
-
     remove_staging()
     print("workcycle: terminated", file=sys.stderr, flush=True)
     os._exit(128 + signum)
 
 
 def main(argv: list[str] | None = None) -> int:
-    import signal
-
     signal.signal(signal.SIGTERM, _terminate)
     parser = build_parser()
+    args = None
     try:
         args = parser.parse_args(argv)
         return int(args.func(args))
-    except (UsageError, ScenarioError) as e:
+    except UsageError as e:
         print(f"workcycle: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except InputError as e:
+        print(f"workcycle: error: {_flag(args, e.field)}: {e.reason}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("workcycle: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader went away (e.g. `| head`)
         sys.stderr.close()
         return EXIT_OK
+    except Exception:  # a bug: never reported as bad input
+        traceback.print_exc()
+        print("workcycle: internal error: the traceback above is a bug; please report it",
+              file=sys.stderr)
+        return EXIT_BUG
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # Run the module's importable copy, so that the exception classes other modules raise
-    # (they import sim.cli) are the ones main() catches.
-    from workcycle.sim.cli import main as _main
-
-    sys.exit(_main())
+    sys.exit(main())

@@ -1,4 +1,4 @@
-"""`workcycle pareto`: the cost-time trade-off, proved point by point in MuJoCo.
+"""The cost-time trade-off of `workcycle pareto`: the sweep of the cycle-time cap and the front.
 
 The front is found by sweeping the cycle-time cap t^(k) (eq. 11) and optimising each cap with the
 default search (:func:`workcycle.optimizer.search.optimize`). The decision vector x is opaque here: it has
@@ -27,18 +27,8 @@ a cap is the cheapest candidate that is feasible when evaluated under that cap. 
 of candidates that no other candidate beats in both t_k and f: sorted by t_k, a candidate is kept
 only if it is cheaper than every shorter one by more than :data:`F_RESOLUTION` (relative), and
 shorter than every cheaper one by at least :data:`T_RESOLUTION`. Along the front, t_k increases
-and f strictly decreases. Every point on it is replayed in MuJoCo
-(:func:`workcycle.sim.replay.validate`, under its own cap) and its verdict reported.
-
-**Run folder.** ``<out>/<UTC timestamp>-<scenario>-pareto-s<seed>/``, assembled under a temporary
-name and renamed when complete (:mod:`workcycle.sim.pipeline`'s helpers), never overwriting:
-
-* ``scenario.toml``: the fully resolved scenario.
-* ``front.json``: the front (each point: cap, x, f, cycle_time, peak_torque, feasible, validation
-  verdict, reasons and report), the sweep, the slopes df/dt_k, seed, budgets, timings, versions.
-* ``recording.rrd``: the front in Rerun, with a default blueprint (see :func:`write_recording`).
-* ``front.png`` (with ``plots=True``, needs matplotlib): f against t_k with the verdicts, and the
-  slope df/dt_k between neighbouring points.
+and f strictly decreases. :mod:`workcycle.sim.pareto_job` replays every point on it in MuJoCo
+and writes the run folder.
 
 Units: caps and cycle times [s]; f [N²·m²·s]; df/dt_k [N²·m²]; torques [N·m].
 """
@@ -47,7 +37,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -55,12 +44,11 @@ from pathlib import Path
 import numpy as np
 
 from workcycle.optimizer.objective import Problem
-from workcycle.optimizer.scenario import Scenario, to_toml
+from workcycle.optimizer.scenario import Scenario
 
 __all__ = ["POINTS", "LOW_MARGIN", "HIGH_MARGIN", "POINT_EVALUATIONS", "STOP_AFTER_INFEASIBLE",
-           "F_RESOLUTION", "T_RESOLUTION", "FILES", "Found", "SweepCap", "FrontPoint", "ParetoResult",
-           "shortest_cycle", "sweep_range", "pareto_front", "sweep", "run", "format_summary",
-           "write_recording", "write_plot", "add_command"]
+           "F_RESOLUTION", "T_RESOLUTION", "Found", "SweepCap", "shortest_cycle", "sweep_range",
+           "pareto_front", "at_cap", "sweep", "slopes", "write_recording", "write_plot"]
 
 #: Default number of caps swept (--points).
 POINTS = 12
@@ -88,10 +76,6 @@ F_RESOLUTION = 1e-3
 #: much [s]: two integration steps of the paper's 5 ms, far below the spacing of the caps. Closer
 #: pairs come from two searches that ended on the same cap-bound motion, and their slope is noise.
 T_RESOLUTION = 0.01
-
-FILES = {"scenario": "scenario.toml", "front": "front.json", "recording": "recording.rrd",
-         "plot": "front.png"}
-
 
 @dataclasses.dataclass(frozen=True)
 class Found:
@@ -147,55 +131,8 @@ class SweepCap:
         }
 
 
-@dataclasses.dataclass(frozen=True)
-class FrontPoint:
-    """A point of the front and its verdict in the MuJoCo replay.
-
-    Attributes:
-      index: position on the front (0 is the shortest cycle).
-      cap: the cap whose search found it [s].
-      x: (d,) decision vector.  f [N²·m²·s].  cycle_time: t_k [s].
-      peak_torque: (3,) continuous-time peak |M_i| [N·m].  torque_limit: (3,) M_max [N·m].
-      feasible: the analytic verdict under its cap.
-      rms_torque: the weighted RMS torque sqrt(f / (t_k·Σw_i)) over the cycle [N·m].
-      passed: the replay's verdict.  reasons: why it failed (empty when it passed).
-      report: the ValidationReport (without the replay's arrays).
-    """
-
-    index: int
-    cap: float
-    x: np.ndarray
-    f: float
-    cycle_time: float
-    peak_torque: np.ndarray
-    torque_limit: np.ndarray
-    feasible: bool
-    rms_torque: float
-    passed: bool
-    reasons: tuple[str, ...]
-    report: object
-
-    def row(self) -> dict:
-        return {"index": self.index, "cap": self.cap, "x": self.x, "f": self.f,
-                "cycle_time": self.cycle_time, "peak_torque": self.peak_torque,
-                "torque_limit": self.torque_limit, "feasible": self.feasible,
-                "rms_torque": self.rms_torque, "passed": self.passed, "reasons": list(self.reasons)}
 
 
-@dataclasses.dataclass(frozen=True)
-class ParetoResult:
-    """What `workcycle pareto` produced: the folder, the front, the sweep and front.json's
-    document."""
-
-    folder: Path
-    front: tuple[FrontPoint, ...]
-    sweep: tuple[SweepCap, ...]
-    document: dict
-
-    @property
-    def passed(self) -> bool:
-        """The front is not empty and every point on it passed validation."""
-        return bool(self.front) and all(p.passed for p in self.front)
 
 
 # -- the sweep --------------------------------------------------------------------------------
@@ -246,7 +183,7 @@ def pareto_front(cycle_time, f, resolution: float = F_RESOLUTION,
     return np.array(out[::-1], dtype=int)
 
 
-def _at_cap(problem: Problem, cap: float) -> Problem:
+def at_cap(problem: Problem, cap: float) -> Problem:
     return dataclasses.replace(problem, cycle_cap=float(cap))
 
 
@@ -254,7 +191,7 @@ def _search(problem: Problem, cap: float, rng, search, max_evaluations, anchor=F
             init=None) -> Found:
     from workcycle.optimizer.search import optimize
 
-    pr = _at_cap(problem, cap)
+    pr = at_cap(problem, cap)
     t0 = time.perf_counter()
     res = optimize(pr, rng, "default", max_evaluations=max_evaluations, search=search, init=init)
     elapsed = time.perf_counter() - t0
@@ -318,7 +255,7 @@ def sweep(sc: Scenario, seed: int, points: int = POINTS, point_evaluations: int 
         best = None
         if front:
             # admissible: feasible when evaluated under this cap (not assumed from t_k <= cap)
-            ok = _at_cap(pr, cap).evaluate(xs, refine="all").feasible
+            ok = at_cap(pr, cap).evaluate(xs, refine="all").feasible
             if ok.any():
                 best = int(np.flatnonzero(ok)[np.argmin(fs[ok])])
         rows.append(SweepCap(float(cap), found[k], best, None if best is None else float(fs[best])))
@@ -331,19 +268,6 @@ def _found_line(label: str, fd: Found) -> str:
     return f"{label}: cap {fd.cap:.4f} s: {what} ({fd.evaluations} evaluations, {fd.elapsed:.2f} s)"
 
 
-def _validate(sc: Scenario, front: list[Found]) -> list[FrontPoint]:
-    from workcycle.sim.replay import validate
-
-    out = []
-    w = float(np.sum(sc.problem.weights))
-    for i, fd in enumerate(front):
-        at = dataclasses.replace(sc, problem=_at_cap(sc.problem, fd.cap))
-        rep = validate(at, fd.x, keep_replay=False)
-        out.append(FrontPoint(i, fd.cap, fd.x, fd.f, fd.cycle_time, fd.peak_torque,
-                              np.array(sc.problem.torque_limit, dtype=float), fd.feasible,
-                              math.sqrt(fd.f / (fd.cycle_time * w)), bool(rep.passed),
-                              tuple(rep.reasons), rep))
-    return out
 
 
 def slopes(front) -> list[dict]:
@@ -361,154 +285,6 @@ def slopes(front) -> list[dict]:
         out.append({"between": [i, i + 1], "cycle_time": [a.cycle_time, b.cycle_time],
                     "df": b.f - a.f, "dt": dt, "df_dt": (b.f - a.f) / dt})
     return out
-
-
-# -- the run ----------------------------------------------------------------------------------
-def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
-        progress: bool = False) -> ParetoResult:
-    """Sweep, validate every front point, write the run folder; see the module docstring.
-
-    Raises:
-      ValueError: "--points: ..." or "--out: ..." on bad input (nothing is written then), or
-        "--plots: ..." when matplotlib is missing.
-    """
-    from workcycle.sim.pipeline import _publish, prepare_out, run_stem, staging_folder, versions
-
-    t_start = time.perf_counter()
-    if points < 2:
-        raise ValueError(f"--points: must be >= 2, got {points}")
-    if plots:
-        from workcycle.sim.plots import _figure
-
-        _figure(1, 1)  # fail before the search if matplotlib is missing
-    stem = run_stem(sc.name, seed, "pareto")
-    out = prepare_out(out)  # fail on an unusable output folder before spending the search
-
-    tmp = staging_folder(out, stem)  # before the search: an unwritable --out fails at once
-    try:
-        def log(line):
-            sys.stderr.write(line + "\n")
-            sys.stderr.flush()
-
-        anchor, rows, cycles = sweep(sc, seed, points, log=log if progress else None)
-        t_search = time.perf_counter() - t_start
-        t0 = time.perf_counter()
-        front = _validate(sc, cycles)
-        t_validate = time.perf_counter() - t0
-        t_fast = shortest_cycle(sc.problem)
-        caps = [r.cap for r in rows]
-        (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
-        t0 = time.perf_counter()
-        write_recording(tmp / FILES["recording"], sc, front, rows, t_fast)
-        t_record = time.perf_counter() - t0
-        t_plots = 0.0
-        if plots:
-            t0 = time.perf_counter()
-            write_plot(tmp / FILES["plot"], sc, front, rows, t_fast)
-            t_plots = time.perf_counter() - t0
-        passed = bool(front) and all(p.passed for p in front)
-        doc = {
-            "passed": passed,
-            "scenario": sc.name,
-            "seed": seed,
-            "algorithm": "default",
-            "points": points,
-            "range": {"shortest_cycle": t_fast, "cap_lo": caps[0], "cap_hi": caps[-1],
-                      "scenario_cap": float(sc.problem.cycle_cap),
-                      "optimum_cycle_time": anchor.cycle_time if anchor.feasible else None,
-                      "low_margin": LOW_MARGIN, "high_margin": HIGH_MARGIN},
-            "budget": {"anchor_evaluations": anchor.evaluations,
-                       "point_evaluations": min(POINT_EVALUATIONS, sc.search.max_evaluations),
-                       "total_evaluations": anchor.evaluations + sum(
-                           r.found.evaluations for r in rows if r.found is not None and not r.found.anchor)},
-            "front": [dict(p.row(), validation=p.report.to_dict()) for p in front],
-            "slopes": slopes(front),
-            "sweep": [r.row() for r in rows],
-            "anchor": SweepCap(anchor.cap, anchor, None, None).row()["search"],
-            "f_resolution": F_RESOLUTION,
-            "time_resolution_s": T_RESOLUTION,
-            "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
-                          "plots": t_plots, "total": time.perf_counter() - t_start},
-            "versions": versions(),
-            "reasons": [f"front point {p.index}: {r}" for p in front for r in p.reasons]
-            or ([] if front else ["no search found a feasible cycle"]),
-        }
-        from workcycle.sim.cli import dumps
-
-        (tmp / FILES["front"]).write_text(dumps(doc) + "\n", encoding="utf-8")
-        folder = _publish(tmp, out, stem)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    doc["folder"] = str(folder)
-    return ParetoResult(folder, tuple(front), tuple(rows), doc)
-
-
-def format_summary(sc: Scenario, r: ParetoResult) -> str:
-    """The table printed by `workcycle pareto`."""
-    d = r.document
-    rg = d["range"]
-    opt = rg["optimum_cycle_time"]
-    lines = [
-        f"scenario {sc.name}, seed {d['seed']}: {d['points']} caps t^(k) from {rg['cap_lo']:.4f} to "
-        f"{rg['cap_hi']:.4f} s, default search, {d['budget']['point_evaluations']} evaluations per cap",
-        f"  shortest cycle the velocity limits allow: {rg['shortest_cycle']:.4f} s; optimum under the "
-        f"scenario's cap of {rg['scenario_cap']:g} s: "
-        + (f"f {d['anchor']['f']:.2f} at t_k {opt:.4f} s" if opt is not None else "none feasible"),
-        "sweep (longest cap searched first):",
-        "   cap [s]   this cap's search                      best front point under the cap",
-    ]
-    for row in reversed(r.sweep):
-        fd = row.found
-        if fd is None:
-            what = f"skipped (below {STOP_AFTER_INFEASIBLE} infeasible caps)"
-        elif fd.feasible:
-            what = f"f {fd.f:9.2f}  t_k {fd.cycle_time:.4f} s" + ("  (anchor)" if fd.anchor else "")
-        else:
-            what = f"no feasible cycle (violation {fd.violation:.3g})"
-        best = "–" if row.best is None else f"#{row.best}  f {row.best_f:.2f}"
-        lines.append(f"  {row.cap:8.4f}   {what:<38} {best}")
-    sl = d["slopes"]
-    lines.append(f"front: {len(r.front)} point(s), t_k increasing and f decreasing; each replayed in MuJoCo")
-    lines.append("   #   cap [s]   t_k [s]  f [N²·m²·s]   peak |M1|, |M2|, |M3| [N·m]   RMS [N·m]"
-                 "   df/dt_k [N²·m²]   validation")
-    for p in r.front:
-        slope = "" if p.index == 0 else f"{sl[p.index - 1]['df_dt']:.1f}"
-        verdict = "passed" if p.passed else "FAILED: " + "; ".join(p.reasons)
-        peaks = ", ".join(f"{a:6.2f}" for a in p.peak_torque)
-        lines.append(f"  {p.index:2d}  {p.cap:8.4f}  {p.cycle_time:8.4f}  {p.f:11.2f}   {peaks:<27}"
-                     f"   {p.rms_torque:9.2f}   {slope:>15}   {verdict}")
-    lines.append("  (RMS: the weighted RMS torque sqrt(f / (t_k·Σw_i)) over the cycle)")
-    lines.append("how much does a second of cycle time cost?")
-    if sl:
-        for s in sl:
-            lines.append(f"  t_k {s['cycle_time'][0]:.3f} -> {s['cycle_time'][1]:.3f} s: df/dt_k = "
-                         f"{s['df_dt']:.1f} N²·m², i.e. each second taken off the cycle here costs "
-                         f"{-s['df_dt']:.1f} N²·m²·s of f")
-        a, b = r.front[0], r.front[-1]
-        lines.append(f"  over the whole front ({a.cycle_time:.3f} -> {b.cycle_time:.3f} s): "
-                     f"{(b.f - a.f) / (b.cycle_time - a.cycle_time):.1f} N²·m² on average; the shortest "
-                     f"cycle costs {100 * (a.f / b.f - 1):.1f} % more than the cheapest, and its weighted "
-                     f"RMS torque is {a.rms_torque:.2f} N·m against {b.rms_torque:.2f} N·m")
-    elif r.front:
-        p = r.front[0]
-        shorter = [row for row in r.sweep if row.cap < p.cycle_time and row.found is not None]
-        if shorter and not any(row.found.feasible for row in shorter):
-            lines.append(f"  nothing to trade: the cheapest cycle found (t_k {p.cycle_time:.4f} s) is also the "
-                         f"shortest feasible one; no shorter cap ({shorter[0].cap:.3f} to "
-                         f"{shorter[-1].cap:.3f} s) gave a feasible cycle")
-        else:
-            lines.append("  a front of one point has no slope")
-    else:
-        lines.append("  no feasible cycle was found, so there is no front")
-    t = d["timings_s"]
-    lines.append(f"time: search {t['search']:.2f} s ({d['budget']['total_evaluations']} evaluations), "
-                 f"validation {t['validation']:.2f} s, recording {t['recording']:.2f} s, "
-                 f"plots {t['plots']:.2f} s, total {t['total']:.2f} s")
-    lines.append(f"run folder: {r.folder}")
-    lines.append("verdict: " + ("passed (every front point validated in MuJoCo)" if r.passed else
-                                "FAILED: " + "; ".join(d["reasons"])))
-    return "\n".join(lines)
 
 
 # -- the recording ----------------------------------------------------------------------------
@@ -693,7 +469,7 @@ def write_plot(path, sc: Scenario, front, rows, t_fast: float) -> Path:
 
     Args: as :func:`write_recording`.
     Raises:
-      ValueError: matplotlib is missing (workcycle.sim.plots.MISSING_MATPLOTLIB).
+      InputError: matplotlib is missing (workcycle.sim.plots.require_matplotlib).
     """
     from workcycle.sim.plots import _DPI, _figure
 
@@ -752,35 +528,3 @@ def write_plot(path, sc: Scenario, front, rows, t_fast: float) -> Path:
     fig.savefig(path, dpi=_DPI)
     return path
 
-
-# -- the command ------------------------------------------------------------------------------
-def add_command(sub) -> None:
-    """Register ``workcycle pareto`` on the sub-parsers of the ``workcycle`` parser."""
-    from workcycle.sim.cli import SCENARIO_HELP, _seed, _whole_number
-
-    p = sub.add_parser(
-        "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
-        description="Sweep the cycle-time cap from just above the shortest cycle the velocity limits "
-                    "allow to a little above the optimum's cycle time, optimise each cap, keep the "
-                    "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
-                    "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
-    p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
-    p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
-                   help=f"number of caps swept, >= 2 (default {POINTS})")
-    p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
-    p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
-    p.add_argument("--plots", action="store_true", help="also write front.png (needs workcycle[plots])")
-    p.add_argument("--json", action="store_true", help="print front.json instead of the table")
-
-    def cmd(args) -> int:
-        from workcycle.sim.cli import run_folder_job
-
-        sc, r = run_folder_job(args, lambda sc, seed, out: run(
-            sc, seed, out, points=args.points, plots=args.plots,
-            progress=not args.json and sys.stderr.isatty()))
-        from workcycle.sim.cli import dumps
-
-        print(dumps(r.document) if args.json else format_summary(sc, r))
-        return 0 if r.passed else 1
-
-    p.set_defaults(func=cmd)

@@ -11,12 +11,6 @@ overwritten.
 from __future__ import annotations
 
 import dataclasses
-import datetime as _dt
-import os
-import platform
-import re
-import secrets
-import shutil
 import time
 from pathlib import Path
 
@@ -25,10 +19,18 @@ import numpy as np
 from workcycle.optimizer.objective import Problem
 from workcycle.optimizer.paper import PAPER_RESULT, PAPER_X
 from workcycle.optimizer.scenario import Scenario, load, to_toml
+from workcycle.sim.jobs import optimization_report, run_search
+from workcycle.sim.jsonio import dumps
+from workcycle.sim.plots import require_matplotlib, write_plots
+from workcycle.sim.recording import write_recording
+from workcycle.sim.replay import validate
+from workcycle.sim.rundir import RunFolder, run_stem, versions
 
-__all__ = ["Candidate", "RunResult", "candidates_from_history", "run",
-           "is_paper_problem", "versions", "run_stem", "prepare_out", "staging_folder"]
+__all__ = ["Candidate", "RunResult", "candidates_from_history", "run", "is_paper_problem", "FILES"]
 
+
+#: The files of a run folder (and PNG figures with plots, :data:`workcycle.sim.plots.FILES`).
+FILES = {"scenario": "scenario.toml", "result": "result.json", "recording": "recording.rrd"}
 
 #: Candidates closer than this in the box-normalised decision space count as one.
 DISTINCT = 1e-3
@@ -103,91 +105,23 @@ def candidates_from_history(problem: Problem, history, k: int = TOP_K) -> list[n
     return chosen
 
 
-def versions() -> dict:
-    from importlib import metadata
-
-    out = {"python": platform.python_version()}
-    for pkg in ("numpy", "mujoco", "rerun-sdk", "numba", "workcycle"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = None
-    return out
 
 
-def _slug(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-") or "scenario"
 
 
-def run_stem(name: str, seed: int, kind: str = "") -> str:
-    """A run folder's name, ``<UTC timestamp>-<name>[-<kind>]-s<seed>``."""
-    tag = f"-{kind}" if kind else ""
-    return f"{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%SZ}-{_slug(name)}{tag}-s{seed}"
 
 
-def prepare_out(out) -> Path:
-    """Create the parent folder of run folders if needed, and check that it can be written.
-
-    Raises:
-      ValueError: "--out: ..." when it cannot be created or written.
-    """
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"--out: cannot create {str(out)!r}: {e.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise ValueError(f"--out: {str(out)!r} is not writable")
-    return out
 
 
-#: Staging folders of this process not yet published; a termination signal removes them.
-STAGING: set[Path] = set()
 
 
-def staging_folder(parent: Path, stem: str) -> Path:
-    """Create the temporary folder a run is assembled in, hidden in parent; :func:`_publish`
-    renames it when complete (remove it on failure).
-
-    Raises:
-      ValueError: "--out: ..." when the folder cannot be created there.
-    """
-    tmp = parent / f".tmp-{stem}-{secrets.token_hex(4)}"
-    try:
-        tmp.mkdir()
-    except OSError as e:
-        raise ValueError(f"--out: cannot write a run folder in {str(parent)!r}: {e.strerror}") from None
-    STAGING.add(tmp)
-    return tmp
 
 
-def remove_staging() -> None:
-    """Remove every staging folder of this process (on a termination signal)."""
-    for tmp in list(STAGING):
-        shutil.rmtree(tmp, ignore_errors=True)
-        STAGING.discard(tmp)
 
 
-def _publish(tmp: Path, parent: Path, stem: str) -> Path:
-    """Rename the finished temporary folder to a name no earlier run holds."""
-    for i in range(1000):
-        final = parent / (stem if i == 0 else f"{stem}-{i}")
-        if final.exists():
-            continue
-        try:
-            os.rename(tmp, final)  # fails if another run took the name meanwhile
-        except OSError:
-            if final.exists():
-                continue
-            raise
-        STAGING.discard(tmp)
-        return final
-    raise RuntimeError(f"no free run folder name for {stem}")  # pragma: no cover
 
 
 def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
-    from workcycle.sim.replay import validate
-
     if not xs:
         return []
     ev = sc.problem.evaluate(np.array(xs), refine="all")
@@ -206,28 +140,26 @@ def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
 
 def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
         plots: bool = False, progress: bool = False) -> RunResult:
-    """Optimise, validate, record and write the run folder; see the module docstring."""
+    """Optimise, validate, record and write the run folder; see the module docstring.
+
+    Raises:
+      InputError: "out" unusable, or "plots" without matplotlib, before the search.
+    """
     t_start = time.perf_counter()
     algorithm = algorithm or sc.search.algorithm
-    stem = run_stem(sc.name, seed)
-    # fail on an unusable output folder before spending the search
-    out = prepare_out(out)
-    tmp = staging_folder(out, stem)
-    try:
-        folder, chosen, cands, doc = _run_in(tmp, out, stem, sc, seed, algorithm, plots, progress,
-                                             t_start)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    if plots:
+        require_matplotlib()
+    # the folder is made before the search: an unusable out fails at once
+    with RunFolder(out, run_stem(sc.name, seed)) as rf:
+        chosen, cands, doc = _run_in(rf.path, sc, seed, algorithm, plots, progress, t_start)
+        folder = rf.publish()
     doc["folder"] = str(folder)
     return RunResult(folder, chosen, tuple(cands), doc)
 
 
-def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm: str, plots: bool,
-            progress: bool, t_start: float):
-    """The body of :func:`run`, assembling the run in ``tmp`` and publishing it."""
-    from workcycle.sim.cli import optimization_report, run_search
-
+def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, progress: bool,
+            t_start: float):
+    """The body of :func:`run`, assembling the run in the staging folder ``tmp``."""
     res, t_search = run_search(sc, seed, algorithm, progress=progress)
     search_doc = optimization_report(sc, res, seed, t_search)
     xs = candidates_from_history(sc.problem, res.history)
@@ -240,11 +172,8 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
     chosen = min(passing, key=lambda c: c.f) if passing else None
     paper = None
     if is_paper_problem(sc.problem):
-        from workcycle.sim.replay import validate
-
-        px = PAPER_X
-        pev = sc.problem.evaluate(px, refine="all")
-        prep = validate(sc, px, keep_replay=False)
+        pev = sc.problem.evaluate(PAPER_X, refine="all")
+        prep = validate(sc, PAPER_X, keep_replay=False)
         paper = {**PAPER_RESULT, "f_here": float(pev.f[0]), "cycle_time_here": float(pev.cycle_time[0]),
                  "feasible_here": bool(pev.feasible[0]), "violations_here": pev.violations(0),
                  "validation": prep.to_dict()}
@@ -252,18 +181,14 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
 
     replayed = [c for c in cands if c.report is not None]
     shown = chosen or (min(replayed, key=lambda c: c.f) if replayed else None)
-    (tmp / "scenario.toml").write_text(to_toml(sc.resolved), encoding="utf-8")
+    (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
     t0 = time.perf_counter()
     if shown is not None:
-        from workcycle.sim.recording import write_recording
-
-        write_recording(tmp / "recording.rrd", sc, shown.report.replay, res.history,
+        write_recording(tmp / FILES["recording"], sc, shown.report.replay, res.history,
                         [c.row() for c in cands])
     t_record = time.perf_counter() - t0
     t_plots = 0.0
     if plots and shown is not None:
-        from workcycle.sim.plots import write_plots
-
         t0 = time.perf_counter()
         write_plots(tmp, sc, shown.report.replay, res.history)
         t_plots = time.perf_counter() - t0
@@ -287,51 +212,5 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
         (["the search found no feasible cycle"] if not any(c.feasible for c in cands) else [])
         + [f"candidate {c.index}: {r}" for c in cands for r in c.reasons],
     }
-    from workcycle.sim.cli import dumps
-
-    (tmp / "result.json").write_text(dumps(doc) + "\n", encoding="utf-8")
-    folder = _publish(tmp, out, stem)
-    return folder, chosen, cands, doc
-
-
-def format_summary(sc: Scenario, r: RunResult) -> str:
-    d = r.document
-    lines = [f"scenario {sc.name}, seed {d['seed']}, algorithm {d['algorithm']}: "
-             f"{d['search']['evaluations']} evaluations, {len(r.candidates)} candidates replayed"]
-    for c in r.candidates:
-        verdict = "passed" if c.passed else "FAILED: " + "; ".join(c.reasons)
-        lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
-    if r.chosen is not None:
-        c = r.chosen
-        from workcycle.sim.cli import X_FORMS
-
-        lines.append("chosen x = " + ",".join(f"{a:.6g}" for a in c.x) + f"   ({X_FORMS[len(c.x)]} [rad/s, s])")
-        lines.append(f"chosen f = {c.f:.2f}, t_k = {c.cycle_time:.3f} s")
-    if d["paper"]:
-        p = d["paper"]
-        lines.append(f"paper (published): f = {p['f']:.2f}, t_k = {p['cycle_time']:.2f} s; its x* here: "
-                     f"f = {p['f_here']:.2f}, t_k = {p['cycle_time_here']:.3f} s, "
-                     f"validation {'passed' if p['validation']['passed'] else 'failed'}")
-        if r.chosen is not None:
-            lines.append(f"  -> {100 * (1 - r.chosen.f / p['f']):.1f} % cheaper and "
-                         f"{p['cycle_time'] - r.chosen.cycle_time:.2f} s shorter than the paper")
-    v = d["validation"]
-    if v:
-        lines.append("validation checks (value / threshold):")
-        for ch in v["checks"]:
-            thr = "" if ch["threshold"] is None else f" / {ch['threshold']:.4g}"
-            val = "–" if ch["value"] is None else f"{ch['value']:.6g}"
-            lines.append(f"  {'ok  ' if ch['passed'] else 'FAIL'} {ch['check']:<17} {val}{thr}"
-                         f"  {ch['detail']}")
-    t = d["timings_s"]
-    lines.append(f"time: search {t['search']:.2f} s, validation {t['validation']:.2f} s, "
-                 f"recording {t['recording']:.2f} s, total {t['total']:.2f} s")
-    lines.append(f"run folder: {r.folder}")
-    lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: rerun {r.folder / 'recording.rrd'})")
-    if r.chosen is not None:
-        lines.append("verdict: passed")
-    elif d["reasons"] and d["reasons"][0] == "the search found no feasible cycle":
-        lines.append("verdict: FAILED: the search found no feasible cycle (its best is replayed above)")
-    else:
-        lines.append("verdict: FAILED: no candidate passed validation")
-    return "\n".join(lines)
+    (tmp / FILES["result"]).write_text(dumps(doc) + "\n", encoding="utf-8")
+    return chosen, cands, doc

@@ -23,11 +23,12 @@ from typing import Sequence
 
 import numpy as np
 
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import joint_positions
 from workcycle.optimizer.pso import IterLog
 from workcycle.optimizer.scenario import Scenario
 
-__all__ = ["write_plots", "FILES", "MISSING_MATPLOTLIB"]
+__all__ = ["write_plots", "FILES", "require_matplotlib"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -35,7 +36,19 @@ FILES = {
     "fig8": "fig8_trajectories.png",
     "convergence": "convergence.png",
 }
-MISSING_MATPLOTLIB = "--plots: needs matplotlib; install workcycle[plots]"
+
+
+def require_matplotlib() -> None:
+    """Fail at once, before any work is spent, when matplotlib is missing.
+
+    Raises:
+      InputError: field "plots".
+    """
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise InputError("plots", "needs matplotlib; install workcycle[plots]") from None
+
 
 _DPI = 120
 _JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c")
@@ -47,7 +60,8 @@ def _figure(width, height):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
-        raise ValueError(MISSING_MATPLOTLIB) from None
+        require_matplotlib()
+        raise
     # Fixed margins (set by each figure) rather than a layout engine: constrained layout would
     # double the time to draw.
     fig = Figure(figsize=(width, height), dpi=_DPI)
@@ -189,11 +203,11 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     Returns:
       The paths written, in the order of :data:`FILES`.
     Raises:
-      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
+      InputError: matplotlib is not installed (:func:`require_matplotlib`).
       FileNotFoundError: folder does not exist.
     """
     folder = Path(folder)
-    _figure(1, 1)  # fail early, before anything is drawn, if matplotlib is missing
+    require_matplotlib()  # fail early, before anything is drawn
     if not folder.is_dir():
         raise FileNotFoundError(f"plots: no such folder {str(folder)!r}")
     title = f"scenario {scenario.name!r}, t_k = {replay.cycle_time:.3f} s"

@@ -206,7 +206,7 @@ def test_unreadable_mjcf_is_rejected_on_one_line(tmp_path):
 
 
 def test_scenario_can_name_the_mjcf(tmp_path):
-    from workcycle.sim.cli import load_scenario
+    from workcycle.sim.jobs import load_scenario
 
     heavy = _edited(tmp_path, '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
                     '<inertial pos="0 0 0" mass="2.5" diaginertia="0 0 0"/>')
@@ -219,7 +219,7 @@ def test_scenario_can_name_the_mjcf(tmp_path):
 
 def test_scenario_takes_the_torque_limits_of_its_mjcf(tmp_path):
     from workcycle.optimizer.scenario import ScenarioError
-    from workcycle.sim.cli import load_scenario
+    from workcycle.sim.jobs import load_scenario
 
     weak = _edited(tmp_path, 'ctrlrange="-30 30" forcerange="-30 30"', 'ctrlrange="-25 25" forcerange="-25 25"')
     sc_file = tmp_path / "s.toml"

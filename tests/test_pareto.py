@@ -18,7 +18,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from workcycle.optimizer.scenario import loads
-from workcycle.sim import cli, pareto
+from workcycle.sim import cli, pareto, pareto_job
 from workcycle.sim.replay import validate
 
 # Low gravity gives an interior optimum (about 5.4 s) above the shortest feasible cycle (about
@@ -56,8 +56,8 @@ def test_exit_0_and_a_complete_folder(lowg):
     _, code, stdout, stderr, folder, doc = lowg
     assert code == 0, stderr
     assert folder.name.endswith("-lowg-pareto-s3")
-    assert sorted(p.name for p in folder.iterdir()) == sorted(pareto.FILES.values())
-    assert all((folder / name).stat().st_size > 0 for name in pareto.FILES.values())
+    assert sorted(p.name for p in folder.iterdir()) == sorted(pareto_job.FILES.values())
+    assert all((folder / name).stat().st_size > 0 for name in pareto_job.FILES.values())
     assert (folder / "front.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert loads((folder / "scenario.toml").read_text()).problem.arm.gravity == 3.0
     assert doc["passed"] and doc["seed"] == 3 and doc["points"] == POINTS
@@ -227,26 +227,24 @@ def _fake_search(x_of):
 def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, where):
     sc, *_, doc = lowg
     monkeypatch.setattr(pareto, "_search", _fake_search(doc["front"][0]["x"]))
-    import workcycle.sim.pipeline
-
     def boom(*a, **k):
         raise KeyboardInterrupt if where == "recording" else OSError("disk full")
 
     if where == "recording":
-        monkeypatch.setattr(pareto, "write_recording", boom)
+        monkeypatch.setattr(pareto_job, "write_recording", boom)
     else:
-        monkeypatch.setattr(workcycle.sim.pipeline, "versions", boom)
+        monkeypatch.setattr(pareto_job, "versions", boom)
     with pytest.raises((KeyboardInterrupt, OSError)):
-        pareto.run(sc, 1, tmp_path, points=2)
+        pareto_job.run(sc, 1, tmp_path, points=2)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_second_run_never_overwrites_the_first(lowg, tmp_path, monkeypatch):
     sc, *_, doc = lowg
     monkeypatch.setattr(pareto, "_search", _fake_search(doc["front"][0]["x"]))
-    first = pareto.run(sc, 1, tmp_path, points=2)
+    first = pareto_job.run(sc, 1, tmp_path, points=2)
     before = (first.folder / "front.json").read_bytes()
-    second = pareto.run(sc, 1, tmp_path, points=2)
+    second = pareto_job.run(sc, 1, tmp_path, points=2)
     assert first.folder != second.folder and first.folder.parent == second.folder.parent
     assert (first.folder / "front.json").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([first.folder.name, second.folder.name])

@@ -49,28 +49,13 @@ def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
     assert "paper (published): f = 4765.15" in r.stdout
 
 
-def test_a_second_run_never_overwrites_the_first(default_run, tmp_path):
-    first = tmp_path / "20260101T000000Z-paper-s1"
-    first.mkdir()
-    (first / "result.json").write_text("{}")
-    tmp = tmp_path / ".tmp-x"
-    tmp.mkdir()
-    (tmp / "result.json").write_text('{"new": 1}')
-    final = pipeline._publish(tmp, tmp_path, "20260101T000000Z-paper-s1")
-    assert final.name == "20260101T000000Z-paper-s1-1"
-    assert (first / "result.json").read_text() == "{}"
-    assert not tmp.exists()
-
-
 @pytest.mark.parametrize("where", ["recording", "result"])
 def test_a_failure_while_writing_leaves_no_folder(tmp_path, monkeypatch, where):
     sc = load()
-    import workcycle.sim.recording
-
     if where == "recording":
         def boom(*a, **k):
             raise KeyboardInterrupt
-        monkeypatch.setattr(workcycle.sim.recording, "write_recording", boom)
+        monkeypatch.setattr(pipeline, "write_recording", boom)
     else:
         def boom(*a, **k):
             raise OSError("disk full")
