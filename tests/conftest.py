@@ -1,3 +1,62 @@
-import os
+"""Fixtures shared by the test modules.
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+* ``paper_scenario``: the paper's scenario, loaded once (frozen: tests cannot change it).
+* ``paper_x``: the paper's published x* (workcycle.optimizer.paper), (6,) [rad/s, s].
+* ``cli``: the command line called in-process, ``cli(*argv) -> (exit status, stdout, stderr)``.
+  Tests about signals or a fresh process use a subprocess instead (``cli_process``).
+"""
+
+import contextlib
+import io
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from workcycle.optimizer.paper import PAPER_X
+from workcycle.optimizer.scenario import load
+from workcycle.sim.cli import main
+
+
+@pytest.fixture(scope="session")
+def paper_scenario():
+    return load()
+
+
+@pytest.fixture(scope="session")
+def paper_x():
+    return PAPER_X
+
+
+def run_cli(*argv):
+    """`workcycle *argv` in this process: (exit status, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    sigterm = signal.getsignal(signal.SIGTERM)  # main() installs its own
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main([str(a) for a in argv])
+    finally:
+        signal.signal(signal.SIGTERM, sigterm)
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture
+def cli():
+    return run_cli
+
+
+def start_cli(*argv, **kwargs) -> subprocess.Popen:
+    """`workcycle *argv` in a fresh Python process, its output piped as text."""
+    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.cli", *map(str, argv)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+@pytest.fixture
+def cli_process():
+    """`workcycle *argv` in a fresh process, run to the end: a CompletedProcess."""
+    def run(*argv, cwd=None):
+        p = start_cli(*argv, cwd=cwd)
+        out, err = p.communicate(timeout=600)
+        return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+    return run

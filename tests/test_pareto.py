@@ -6,19 +6,18 @@ a shorter cycle costs more, so the front has more than one point and its monoton
 check.
 """
 
-import contextlib
 import dataclasses
-import io
 import json
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pytest
+from conftest import run_cli
 from rerun.chunk import RrdReader
 
 from workcycle.optimizer.scenario import loads
-from workcycle.sim import cli, pareto, pareto_job
+from workcycle.sim import pareto, pareto_job
 from workcycle.sim.replay import validate
 
 # Low gravity gives an interior optimum (about 5.4 s) above the shortest feasible cycle (about
@@ -32,21 +31,13 @@ MIN_FRONT_POINTS = 2
 TIME_RESOLUTION = 0.5e-9 + 1e-15
 
 
-def _main(*argv):
-    """Run the CLI in-process: (exit code, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = cli.main(list(argv))
-    return code, out.getvalue(), err.getvalue()
-
-
 @pytest.fixture(scope="module")
 def lowg(tmp_path_factory):
     base = tmp_path_factory.mktemp("pareto")
     scenario = base / "lowg.toml"
     scenario.write_text(LOW_GRAVITY)
     out = base / "runs"
-    code, stdout, stderr = _main("pareto", str(scenario), "--points", str(POINTS), "--out", str(out), "--plots")
+    code, stdout, stderr = run_cli("pareto", str(scenario), "--points", str(POINTS), "--out", str(out), "--plots")
     (folder,) = list(out.iterdir())
     doc = json.loads((folder / "front.json").read_text())
     return loads(LOW_GRAVITY), code, stdout, stderr, folder, doc
@@ -181,7 +172,7 @@ def test_sweep_range_spans_fastest_motion_to_optimum():
 def test_a_failing_verdict_exits_1_with_a_complete_folder(tmp_path):
     scenario = tmp_path / "strict.toml"
     scenario.write_text(LOW_GRAVITY.replace("8000", "2000") + "[validation]\nmax_tracking_error = 0.0\n")
-    code, stdout, _ = _main("pareto", str(scenario), "--points", "2", "--out", str(tmp_path / "runs"), "--json")
+    code, stdout, _ = run_cli("pareto", str(scenario), "--points", "2", "--out", str(tmp_path / "runs"), "--json")
     assert code == 1
     doc = json.loads(stdout)
     assert not doc["passed"] and doc["front"] and doc["reasons"]
@@ -205,7 +196,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
     argv = ["pareto"] + [a.format(tmp=tmp_path) for a in args]
     if "--out" not in argv:
         argv += ["--out", str(tmp_path / "runs")]
-    code, stdout, stderr = _main(*argv)
+    code, stdout, stderr = run_cli(*argv)
     assert (code, stdout) == (2, "")
     assert stderr.startswith("workcycle: error: ") and message in stderr and stderr.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "file"]

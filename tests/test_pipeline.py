@@ -1,35 +1,32 @@
 """`workcycle run` end to end: the run folder, its atomicity, exit codes and bad input."""
 
 import json
-import os
-import subprocess
-import sys
+import signal
+import time
 
 import numpy as np
 import pytest
+from conftest import run_cli, start_cli
 
+from workcycle.optimizer.paper import PAPER_F
 from workcycle.optimizer.scenario import load, loads
 from workcycle.sim import pipeline
 
 _TARGET_F = 4515.0  # issue 5: the chosen cycle has f <= 4515 (the paper published 4765.15)
-
-
-def _cli(*args, cwd=None):
-    env = dict(os.environ, MUJOCO_GL="egl")
-    return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, env=env)
+# Longest wait for a run to reach its search (imports, scenario, staging folder) [s].
+_START_TIMEOUT = 120
 
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
-    r = _cli("run", "--out", str(out))
-    return r, out
+    code, stdout, stderr = run_cli("run", "--out", out)
+    return code, stdout, stderr, out
 
 
 def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
-    r, out = default_run
-    assert r.returncode == 0, r.stderr
+    code, stdout, stderr, out = default_run
+    assert code == 0, stderr
     (folder,) = list(out.iterdir())
     assert folder.name.endswith("-paper-s1")
     assert sorted(p.name for p in folder.iterdir()) == ["recording.rrd", "result.json", "scenario.toml"]
@@ -40,13 +37,13 @@ def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
     for key in ("x", "cycle_time", "candidates", "timings_s", "versions", "history", "paper"):
         assert key in doc
     assert set(doc["versions"]) >= {"python", "numpy", "mujoco", "rerun-sdk"}
-    assert doc["paper"]["f"] == 4765.15 and not doc["paper"]["validation"]["passed"]
+    assert doc["paper"]["f"] == PAPER_F and not doc["paper"]["validation"]["passed"]
     assert any(c["passed"] for c in doc["candidates"])
     # the resolved scenario reloads to the same problem
     again = loads((folder / "scenario.toml").read_text())
     assert pipeline.is_paper_problem(again.problem)
-    assert f"run folder: {folder}" in r.stdout and "verdict: passed" in r.stdout
-    assert "paper (published): f = 4765.15" in r.stdout
+    assert f"run folder: {folder}" in stdout and "verdict: passed" in stdout
+    assert f"paper (published): f = {PAPER_F:.2f}" in stdout
 
 
 @pytest.mark.parametrize("where", ["recording", "result"])
@@ -66,35 +63,40 @@ def test_a_failure_while_writing_leaves_no_folder(tmp_path, monkeypatch, where):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_interrupt_leaves_no_folder(tmp_path):
-    import signal
-    import time
-
-    env = dict(os.environ, MUJOCO_GL="egl")
-    p = subprocess.Popen([sys.executable, "-m", "workcycle.sim.cli", "run", "--out", str(tmp_path)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(2.5)
-    p.send_signal(signal.SIGINT)
+def _signal_once_staged(out, sig) -> tuple[int, str]:
+    """Start `workcycle run --out out`, send sig once its staging folder exists (the run is
+    then past start-up, in its search), and return (exit status, stderr)."""
+    p = start_cli("run", "--out", out)
+    deadline = time.monotonic() + _START_TIMEOUT
+    while not any(out.iterdir()):
+        assert p.poll() is None and time.monotonic() < deadline, "the run never reached its search"
+        time.sleep(0.01)
+    p.send_signal(sig)
     _, err = p.communicate(timeout=60)
-    if p.returncode == 0:  # the run finished before the signal: it must then be complete
-        (folder,) = list(tmp_path.iterdir())
-        assert (folder / "result.json").is_file() and (folder / "recording.rrd").is_file()
-    else:
-        # 130 from the CLI's handler; -SIGINT if the signal came while Python was still
-        # importing, before the CLI runs (a loaded machine starts slowly)
-        assert p.returncode in (130, -signal.SIGINT), (p.returncode, err)
-        if p.returncode == 130:
-            assert err.strip().endswith("workcycle: interrupted")
-        assert list(tmp_path.iterdir()) == []
+    return p.returncode, err
+
+
+@pytest.mark.slow
+def test_interrupt_leaves_no_folder(tmp_path):
+    code, err = _signal_once_staged(tmp_path, signal.SIGINT)
+    assert (code, err) == (130, "workcycle: interrupted\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_sigterm_leaves_no_folder(tmp_path):
+    code, err = _signal_once_staged(tmp_path, signal.SIGTERM)
+    assert (code, err) == (128 + signal.SIGTERM, "workcycle: terminated\n")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_no_passing_candidate_exits_1_with_reasons(tmp_path):
     f = tmp_path / "strict.toml"
     f.write_text('name = "strict"\n[search]\nmax_evaluations = 2000\n[validation]\nmax_tracking_error = 0.0\n')
     out = tmp_path / "runs"
-    r = _cli("run", str(f), "--out", str(out), "--json")
-    assert r.returncode == 1
-    doc = json.loads(r.stdout)
+    code, stdout, _ = run_cli("run", f, "--out", out, "--json")
+    assert code == 1
+    doc = json.loads(stdout)
     assert not doc["passed"] and doc["reasons"]
     assert all("tracking" in reason for reason in doc["reasons"])
     (folder,) = list(out.iterdir())  # a failing verdict is still a complete run
@@ -111,14 +113,13 @@ def test_bad_scenario_exit_2_and_no_folder(tmp_path, text, message):
     f = tmp_path / "bad.toml"
     f.write_text(text)
     out = tmp_path / "runs"
-    r = _cli("run", str(f), "--out", str(out))
-    assert (r.returncode, r.stderr, r.stdout) == (2, f"workcycle: error: {message}\n", "")
+    assert run_cli("run", f, "--out", out) == (2, "", f"workcycle: error: {message}\n")
     assert not out.exists()
 
 
 def test_missing_scenario_file_exit_2(tmp_path):
-    r = _cli("run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "runs"))
-    assert r.returncode == 2 and r.stderr.startswith("workcycle: error: scenario: no such file")
+    code, stdout, stderr = run_cli("run", tmp_path / "nope.toml", "--out", tmp_path / "runs")
+    assert (code, stdout) == (2, "") and stderr == f"workcycle: error: scenario: no such file {str(tmp_path / 'nope.toml')!r}\n"
     assert not (tmp_path / "runs").exists()
 
 
@@ -142,27 +143,10 @@ def test_no_feasible_cycle_exits_1_with_a_complete_folder(tmp_path):
     f = tmp_path / "weak.toml"
     f.write_text('name = "weak"\n[limits]\ntorque = [10.0, 20.0, 30.0]\n[search]\nmax_evaluations = 500\n')
     out = tmp_path / "runs"
-    r = _cli("run", str(f), "--out", str(out), "--json")
-    assert r.returncode == 1, r.stderr
-    doc = json.loads(r.stdout)
+    code, stdout, stderr = run_cli("run", f, "--out", out, "--json")
+    assert code == 1, stderr
+    doc = json.loads(stdout)
     assert doc["reasons"][0] == "the search found no feasible cycle"
     assert not doc["passed"] and not doc["candidates"][0]["feasible"]
     (folder,) = list(out.iterdir())
     assert sorted(p.name for p in folder.iterdir()) == ["recording.rrd", "result.json", "scenario.toml"]
-
-
-def test_sigterm_leaves_no_folder(tmp_path):
-    import signal
-    import time
-
-    env = dict(os.environ, MUJOCO_GL="egl")
-    p = subprocess.Popen([sys.executable, "-m", "workcycle.sim.cli", "run", "--out", str(tmp_path)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.monotonic() + 60
-    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # the staging folder
-        time.sleep(0.05)
-    p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 128 + signal.SIGTERM, err
-    assert err.endswith("workcycle: terminated\n")
-    assert list(tmp_path.iterdir()) == []
