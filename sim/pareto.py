@@ -36,9 +36,10 @@ name and renamed when complete (:mod:`workcycle.sim.pipeline`'s helpers), never 
 * ``scenario.toml``: the fully resolved scenario.
 * ``front.json``: the front (each point: cap, x, f, cycle_time, peak_torque, feasible, validation
   verdict, reasons and report), the sweep, the slopes df/dt_k, seed, budgets, timings, versions.
-* ``recording.rrd``: the front in Rerun, with a default blueprint (see :func:`write_recording`).
+* ``recording.rrd``: the front in Rerun, with a default blueprint (see
+  :mod:`workcycle.sim.recording_front`).
 * ``front.png`` (with ``plots=True``, needs matplotlib): f against t_k with the verdicts, and the
-  slope df/dt_k between neighbouring points.
+  slope df/dt_k between neighbouring points (:func:`workcycle.sim.plots.write_front_plot`).
 
 Units: caps and cycle times [s]; f [N²·m²·s]; df/dt_k [N²·m²]; torques [N·m].
 """
@@ -56,11 +57,12 @@ import numpy as np
 
 from workcycle.optimizer.objective import Problem
 from workcycle.optimizer.scenario import Scenario, to_toml
+from workcycle.sim.plots import require_matplotlib, write_front_plot
 
 __all__ = ["POINTS", "LOW_MARGIN", "HIGH_MARGIN", "POINT_EVALUATIONS", "STOP_AFTER_INFEASIBLE",
            "F_RESOLUTION", "T_RESOLUTION", "FILES", "Found", "SweepCap", "FrontPoint", "ParetoResult",
            "shortest_cycle", "sweep_range", "pareto_front", "sweep", "run", "format_summary",
-           "write_recording", "write_plot", "add_command"]
+           "add_command"]
 
 #: Default number of caps swept (--points).
 POINTS = 12
@@ -378,9 +380,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
     if points < 2:
         raise ValueError(f"--points: must be >= 2, got {points}")
     if plots:
-        from workcycle.sim.plots import _figure
-
-        _figure(1, 1)  # fail before the search if matplotlib is missing
+        require_matplotlib()  # fail before the search if matplotlib is missing
     stem = run_stem(sc.name, seed, "pareto")
     out = prepare_out(out)  # fail on an unusable output folder before spending the search
 
@@ -399,12 +399,14 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
         caps = [r.cap for r in rows]
         (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
         t0 = time.perf_counter()
-        write_recording(tmp / FILES["recording"], sc, front, rows, t_fast)
+        from workcycle.sim.recording_front import write_front_recording  # rerun is slow to import
+
+        write_front_recording(tmp / FILES["recording"], sc, front, rows, slopes(front), t_fast)
         t_record = time.perf_counter() - t0
         t_plots = 0.0
         if plots:
             t0 = time.perf_counter()
-            write_plot(tmp / FILES["plot"], sc, front, rows, t_fast)
+            write_front_plot(tmp / FILES["plot"], sc, front, rows, slopes(front), t_fast)
             t_plots = time.perf_counter() - t0
         passed = bool(front) and all(p.passed for p in front)
         doc = {
@@ -509,248 +511,6 @@ def format_summary(sc: Scenario, r: ParetoResult) -> str:
     lines.append("verdict: " + ("passed (every front point validated in MuJoCo)" if r.passed else
                                 "FAILED: " + "; ".join(d["reasons"])))
     return "\n".join(lines)
-
-
-# -- the recording ----------------------------------------------------------------------------
-def _scatter_frame(front, rows, t_fast):
-    """Unit-box coordinates of the 2D scatter: x from the time range, y from the f range (y points
-    down in Rerun's 2D views, so the cheapest point is lowest)."""
-    caps = [r.cap for r in rows]
-    t_lo, t_hi = min([t_fast] + caps), max(caps + [p.cycle_time for p in front])
-    fs = [p.f for p in front] or [0.0]
-    f_lo, f_hi = min(fs), max(fs)
-    pad = 0.05 * (f_hi - f_lo) if f_hi > f_lo else max(abs(f_hi) * 0.05, 1.0)
-    f_lo, f_hi = f_lo - pad, f_hi + pad
-    width = 1.6  # [unit box]: wider than tall, like a plot
-
-    def to_xy(t, f):
-        return np.column_stack([(np.asarray(t) - t_lo) / (t_hi - t_lo) * width,
-                                (f_hi - np.asarray(f)) / (f_hi - f_lo)])
-
-    return to_xy, (t_lo, t_hi, f_lo, f_hi, width)
-
-
-def _front_markdown(sc: Scenario, front, rows, t_fast) -> str:
-    lines = [f"# {sc.name}: cost-time front", "",
-             f"{len(front)} front point(s), {sum(p.passed for p in front)} passed the MuJoCo replay. "
-             f"Shortest cycle the velocity limits allow: {t_fast:.4f} s.", "",
-             "| # | cap [s] | t_k [s] | f [N²·m²·s] | peak \\|M\\| [N·m] | RMS [N·m] | df/dt_k [N²·m²] | validation |",
-             "|---|---|---|---|---|---|---|---|"]
-    sl = slopes(front)
-    for p in front:
-        slope = "–" if p.index == 0 else f"{sl[p.index - 1]['df_dt']:.1f}"
-        verdict = "passed" if p.passed else "FAILED: " + "; ".join(p.reasons).replace("|", "\\|")
-        lines.append(f"| {p.index} | {p.cap:.4f} | {p.cycle_time:.4f} | {p.f:.2f} | "
-                     f"{', '.join(f'{a:.2f}' for a in p.peak_torque)} | {p.rms_torque:.2f} | {slope} | {verdict} |")
-    lines += ["", "## Sweep", "", "| cap [s] | search | best front point |", "|---|---|---|"]
-    for r in rows:
-        fd = r.found
-        what = ("skipped" if fd is None else f"f {fd.f:.2f}, t_k {fd.cycle_time:.4f} s" if fd.feasible
-                else "no feasible cycle")
-        lines.append(f"| {r.cap:.4f} | {what} | {'–' if r.best is None else f'#{r.best}'} |")
-    lines += ["", "Timelines: `cycle_time` plots the front against t_k, `front_point` by its index, "
-              "`cap` the sweep against the cap."]
-    return "\n".join(lines) + "\n"
-
-
-def write_recording(path, sc: Scenario, front, rows, t_fast: float, *,
-                    recording_id: str | None = None) -> Path:
-    """Write the front as a Rerun recording with a default blueprint.
-
-    Timelines: ``front_point`` (sequence: the front index), ``cycle_time`` (duration: the front
-    point's t_k, so a time-series view on it is f against t_k) and ``cap`` (duration: the swept
-    cap). Entities ([units]):
-
-    * ``front/f``: the front, f [N²·m²·s] (a line); ``front/passed/f`` and ``front/failed/f``: the
-      points by verdict (markers). On ``front_point`` and ``cycle_time``.
-    * ``front/cycle_time`` [s], ``front/cap`` [s], ``front/peak_torque/j{i}`` [N·m],
-      ``front/torque_limit/j{i}`` [N·m], ``front/rms_torque`` (weighted RMS torque) [N·m],
-      ``front/passed_flag`` (1/0), on the same two timelines;
-      ``front/slope`` df/dt_k [N²·m²] at the longer point of each pair.
-    * ``sweep/best_f``: f of the best front point admissible under each cap; ``sweep/search_f``
-      and ``sweep/search_cycle_time`` [s]: each feasible search's own result. On ``cap``.
-    * ``front/scatter``: static Points2D of the front in a unit box (x: t_k, y: f, cheapest
-      lowest), labelled with t_k and f, joined by ``front/scatter/line``, framed by
-      ``front/scatter/frame`` with the axis ranges as labels in ``front/scatter/axes``.
-    * ``front/table``: static markdown table of the front and the sweep.
-
-    Args:
-      path: the .rrd file to write (its folder must exist).  sc: the scenario.
-      front: FrontPoint objects in increasing t_k.  rows: SweepCap objects in increasing cap.
-      t_fast: the shortest cycle the velocity limits allow [s].
-      recording_id: the Rerun recording id; None lets Rerun draw one.
-    Returns:
-      The path written. On any error the partial file is removed.
-    """
-    import rerun as rr
-    import rerun.blueprint as rrb
-
-    from workcycle.sim.recording import rrd_file, time_nanos
-
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"recording: no such folder {str(path.parent)!r}")
-
-    def dur(name, t):
-        return rr.TimeColumn(name, duration=time_nanos(t).astype("timedelta64[ns]"))
-
-    def series(rec, entity, indexes, values, name, color, points=False):
-        style = (rr.SeriesPoints(names=name, colors=[color], marker_sizes=[6.0]) if points
-                 else rr.SeriesLines(names=name, colors=[color], widths=[1.5]))
-        rec.log(entity, style, static=True)
-        rec.send_columns(entity, indexes=indexes,
-                         columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
-
-    def front_indexes(sel):
-        return [rr.TimeColumn("front_point", sequence=[p.index for p in sel]),
-                dur("cycle_time", [p.cycle_time for p in sel])]
-
-    blue, green, red, grey = (31, 119, 180), (44, 160, 44), (214, 39, 40), (127, 127, 127)
-    joints = ((31, 119, 180), (255, 127, 14), (44, 160, 44))
-    with rrd_file(path, _blueprint(rrb), f"{sc.name}: cost-time front, {len(front)} point(s)",
-                  recording_id) as rec:
-        if front:
-            idx = front_indexes(front)
-            series(rec, "front/f", idx, [p.f for p in front], "front f [N²·m²·s]", blue)
-            for key, color in (("passed", green), ("failed", red)):
-                sel = [p for p in front if p.passed == (key == "passed")]
-                if sel:
-                    series(rec, f"front/{key}/f", front_indexes(sel), [p.f for p in sel],
-                           f"f, validation {key}", color, points=True)
-            series(rec, "front/cycle_time", idx, [p.cycle_time for p in front], "t_k [s]", blue, True)
-            series(rec, "front/cap", idx, [p.cap for p in front], "cap t^(k) [s]", grey, True)
-            series(rec, "front/rms_torque", idx, [p.rms_torque for p in front],
-                   "weighted RMS torque [N·m]", (148, 103, 189), True)
-            series(rec, "front/passed_flag", idx, [float(p.passed) for p in front], "passed (1/0)",
-                   green, True)
-            for i in range(3):
-                series(rec, f"front/peak_torque/j{i + 1}", idx, [p.peak_torque[i] for p in front],
-                       f"peak |M{i + 1}| [N·m]", joints[i], True)
-                series(rec, f"front/torque_limit/j{i + 1}", idx, [p.torque_limit[i] for p in front],
-                       f"M{i + 1},max [N·m]", _lighter(joints[i]))
-            if len(front) > 1:
-                sl = slopes(front)
-                series(rec, "front/slope", front_indexes(front[1:]), [s["df_dt"] for s in sl],
-                       "df/dt_k [N²·m²]", (148, 103, 189), True)
-            to_xy, (t_lo, t_hi, f_lo, f_hi, width) = _scatter_frame(front, rows, t_fast)
-            xy = to_xy([p.cycle_time for p in front], [p.f for p in front])
-            rec.log("front/scatter", rr.Points2D(
-                xy, radii=[0.015], colors=[green if p.passed else red for p in front],
-                labels=[f"#{p.index}: t_k {p.cycle_time:.3f} s, f {p.f:.1f}" for p in front],
-                show_labels=True), static=True)
-            rec.log("front/scatter/line", rr.LineStrips2D([xy], colors=[blue], radii=[0.004]), static=True)
-            rec.log("front/scatter/frame", rr.LineStrips2D(
-                [[[0, 0], [width, 0], [width, 1], [0, 1], [0, 0]]], colors=[grey], radii=[0.002]), static=True)
-            rec.log("front/scatter/axes", rr.Points2D(
-                [[0, 1.06], [width, 1.06], [-0.02, 1], [-0.02, 0]], radii=[0.001], colors=[grey],
-                labels=[f"t_k {t_lo:.3f} s", f"t_k {t_hi:.3f} s", f"f {f_lo:.1f}", f"f {f_hi:.1f}"],
-                show_labels=True), static=True)
-        best = [r for r in rows if r.best is not None]
-        if best:
-            series(rec, "sweep/best_f", [dur("cap", [r.cap for r in best])], [r.best_f for r in best],
-                   "best front f under the cap [N²·m²·s]", blue)
-        feas = [r for r in rows if r.found is not None and r.found.feasible]
-        if feas:
-            cap = [dur("cap", [r.cap for r in feas])]
-            series(rec, "sweep/search_f", cap, [r.found.f for r in feas], "this cap's search: f", grey, True)
-            series(rec, "sweep/search_cycle_time", cap, [r.found.cycle_time for r in feas],
-                   "this cap's search: t_k [s]", grey, True)
-        rec.log("front/table", rr.TextDocument(_front_markdown(sc, front, rows, t_fast),
-                                               media_type=rr.MediaType.MARKDOWN), static=True)
-    return path
-
-
-def _lighter(c, k=0.55):
-    return tuple(int(round(v + (255 - v) * k)) for v in c)
-
-
-def _blueprint(rrb):
-    def ts(origin, name, contents="$origin/**"):
-        return rrb.TimeSeriesView(origin=origin, contents=contents, name=name)
-
-    main = ts("front", "Front: cost f [N²·m²·s] against cycle time t_k (timeline cycle_time)",
-              contents=["$origin/f", "$origin/passed/f", "$origin/failed/f"])
-    scatter = rrb.Spatial2DView(origin="front/scatter", name="Front (2D): t_k → right, f ↑ (green passed)")
-    details = rrb.Vertical(
-        ts("front/peak_torque", "Peak |M_i| and weighted RMS torque [N·m] of each front point", contents=[
-            "front/peak_torque/**", "front/torque_limit/**", "front/rms_torque"]),
-        ts("front/slope", "df/dt_k [N²·m²] between neighbouring points", contents="$origin"),
-        ts("front", "Cap and t_k [s], verdict (1/0)", contents=[
-            "$origin/cap", "$origin/cycle_time", "$origin/passed_flag"]),
-        name="Front points")
-    sweep_view = ts("sweep", "Sweep (timeline cap): best front f and each search's result")
-    right = rrb.Tabs(rrb.TextDocumentView(origin="front/table", name="Table"), details,
-                     sweep_view, active_tab=0)
-    left = rrb.Vertical(main, scatter, row_shares=[1, 1])
-    return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 2]),
-                         rrb.TimePanel(timeline="cycle_time", state="collapsed"), collapse_panels=False)
-
-
-# -- the figure -------------------------------------------------------------------------------
-def write_plot(path, sc: Scenario, front, rows, t_fast: float) -> Path:
-    """Draw front.png: f against t_k with the validation verdicts (top) and df/dt_k between
-    neighbouring points (bottom), with matplotlib's Agg backend.
-
-    Args: as :func:`write_recording`.
-    Raises:
-      ValueError: matplotlib is missing (workcycle.sim.plots.MISSING_MATPLOTLIB).
-    """
-    from workcycle.sim.plots import _DPI, _figure
-
-    path = Path(path)
-    fig = _figure(8, 7)
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.08, hspace=0.3)
-    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1.3])
-    others = [r.found for r in rows if r.found is not None and r.found.feasible]
-    if others:
-        top.scatter([fd.cycle_time for fd in others], [fd.f for fd in others], s=50,
-                    facecolors="none", edgecolors="0.6", label="each cap's search result", zorder=2)
-    if front:
-        # the front as a step: the cheapest known cycle with t_k <= the value on the x axis
-        t_end = max([r.cap for r in rows] + [front[-1].cycle_time])
-        top.step([p.cycle_time for p in front] + [t_end], [p.f for p in front] + [front[-1].f],
-                 where="post", color="#1f77b4", lw=1.2, zorder=3,
-                 label="front: cheapest known cycle with t_k <= x")
-        for passed, style in ((True, dict(marker="o", color="#2ca02c", label="front point: validation passed")),
-                              (False, dict(marker="X", color="#d62728", label="front point: validation FAILED"))):
-            sel = [p for p in front if p.passed == passed]
-            if sel:
-                top.scatter([p.cycle_time for p in sel], [p.f for p in sel], s=45, zorder=4,
-                            marker=style["marker"], color=style["color"], label=style["label"])
-        for p in front:
-            top.annotate(f"{p.f:.0f}", (p.cycle_time, p.f), textcoords="offset points",
-                         xytext=(6, 6), fontsize=8)
-    top.axvline(t_fast, color="0.3", ls="--", lw=0.9,
-                label=f"shortest cycle the velocity limits allow ({t_fast:.3f} s)")
-    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
-    if misses:
-        # feasible sets shrink with the cap, so no cap below the longest miss has one either
-        top.axvspan(t_fast, max(misses), color="#d62728", alpha=0.07,
-                    label=f"no feasible cycle found under caps <= {max(misses):.3f} s")
-    shown = [p.f for p in front] + [fd.f for fd in others]
-    if shown:
-        lo, hi = min(shown), max(shown)
-        pad = max(0.08 * (hi - lo), 0.01 * abs(hi), 1e-9)
-        top.set_ylim(lo - pad, hi + 3 * pad)  # room above for the legend
-    top.ticklabel_format(axis="y", useOffset=False, style="plain")
-    top.set_ylabel("cost f [N²·m²·s]")
-    top.set_title(f"Cost-time front of scenario {sc.name!r}: {len(front)} point(s), "
-                  f"{sum(p.passed for p in front)} validated in MuJoCo")
-    top.grid(alpha=0.3)
-    top.legend(fontsize=8, loc="best", framealpha=0.85)
-    if len(front) > 1:
-        sl = slopes(front)
-        mid = [(s["cycle_time"][0] + s["cycle_time"][1]) / 2 for s in sl]
-        bottom.bar(mid, [s["df_dt"] for s in sl], width=[0.8 * s["dt"] for s in sl], color="#9467bd")
-    else:
-        bottom.text(0.5, 0.5, "one point or none: no slope", transform=bottom.transAxes, ha="center",
-                    va="center", color="0.4")
-    bottom.axhline(0.0, color="0.3", lw=0.8)
-    bottom.set_ylabel("df/dt_k [N²·m²]")
-    bottom.set_xlabel("cycle time t_k [s]")
-    bottom.grid(alpha=0.3)
-    fig.savefig(path, dpi=_DPI)
-    return path
 
 
 # -- the command ------------------------------------------------------------------------------

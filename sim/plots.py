@@ -1,10 +1,12 @@
-"""PNG figures of a run, for readers without the Rerun viewer (``workcycle run --plots``).
+"""PNG figures for readers without the Rerun viewer (``workcycle run --plots``, ``workcycle pareto --plots``).
 
 :func:`write_plots` draws the paper's Figs. 6-8 from a replay and the search's convergence from
-its history, with matplotlib's Agg backend (no display needed). matplotlib is the optional extra
-``workcycle[plots]``; it is imported only when the figures are drawn.
+its history; :func:`write_front_plot` draws the cost-time front of `workcycle pareto`. Both use
+matplotlib's Agg backend (no display needed). matplotlib is the optional extra
+``workcycle[plots]``; it is imported only when a figure is drawn, and
+:func:`require_matplotlib` checks for it before any work is spent.
 
-Files written into the folder:
+Files written by :func:`write_plots` into the folder:
 
 * ``fig6_joint_velocities.png``: planned and simulated joint velocities [rad/s], and their
   difference.
@@ -14,6 +16,9 @@ Files written into the folder:
   projected on the base frame's planes xy, xz and yz [m], with points A and B and the arm at both.
 * ``convergence.png``: best f, its penalty and violation, and the swarm's spread against the
   iteration (only when the history is not empty).
+
+:func:`write_front_plot` writes one file (``front.png`` in the run folder of `workcycle pareto`):
+f against t_k with the validation verdicts, and the slope df/dt_k between neighbouring points.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from workcycle.optimizer.kinematics import joint_positions
 from workcycle.optimizer.pso import IterLog
 from workcycle.optimizer.scenario import Scenario
 
-__all__ = ["write_plots", "FILES", "MISSING_MATPLOTLIB"]
+__all__ = ["write_plots", "write_front_plot", "require_matplotlib", "FILES", "MISSING_MATPLOTLIB"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -48,11 +53,20 @@ def _figure(width, height):
         from matplotlib.figure import Figure
     except ImportError:
         raise ValueError(MISSING_MATPLOTLIB) from None
-    # Fixed margins (set by each figure) rather than a layout engine: constrained layout would
-    # double the time to draw.
+    # Fixed margins (set by each figure) rather than a layout engine: constrained layout is
+    # markedly slower to draw.
     fig = Figure(figsize=(width, height), dpi=_DPI)
     FigureCanvasAgg(fig)
     return fig
+
+
+def require_matplotlib() -> None:
+    """Check that the figures can be drawn, before any work is spent on them.
+
+    Raises:
+      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
+    """
+    _figure(1, 1)
 
 
 def _mark_cycle_end(ax, tk) -> None:
@@ -193,7 +207,7 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
       FileNotFoundError: folder does not exist.
     """
     folder = Path(folder)
-    _figure(1, 1)  # fail early, before anything is drawn, if matplotlib is missing
+    require_matplotlib()  # fail early, before anything is drawn
     if not folder.is_dir():
         raise FileNotFoundError(f"plots: no such folder {str(folder)!r}")
     title = f"scenario {scenario.name!r}, t_k = {replay.cycle_time:.3f} s"
@@ -207,3 +221,78 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
         draw().savefig(path, dpi=_DPI)
         out.append(path)
     return out
+
+
+def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes: Sequence[dict],
+                     t_fast: float) -> Path:
+    """Draw the cost-time front: f against t_k with the validation verdicts (top) and df/dt_k
+    between neighbouring points (bottom).
+
+    Args:
+      path: the PNG file to write (its folder must exist); an existing file is replaced.
+      sc: the scenario (its name titles the figure).
+      front: the front's points in increasing t_k (:class:`workcycle.sim.pareto.FrontPoint`, or
+        objects with its attributes ``index``, ``f`` [N²·m²·s], ``cycle_time`` [s], ``passed``).
+      rows: the sweep's caps in increasing cap (:class:`workcycle.sim.pareto.SweepCap`): ``cap``
+        [s] and ``found`` (None when skipped; else with ``f``, ``cycle_time``, ``feasible``).
+      slopes: one dict per pair of neighbouring front points with ``cycle_time`` [t_i, t_i+1]
+        [s], ``dt`` [s] and ``df_dt`` [N²·m²] (``workcycle.sim.pareto.slopes(front)``).
+      t_fast: the shortest cycle the velocity limits allow [s].
+    Returns:
+      The path written.
+    Raises:
+      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
+    """
+    path = Path(path)
+    fig = _figure(8, 7)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.08, hspace=0.3)
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1.3])
+    others = [r.found for r in rows if r.found is not None and r.found.feasible]
+    if others:
+        top.scatter([fd.cycle_time for fd in others], [fd.f for fd in others], s=50,
+                    facecolors="none", edgecolors="0.6", label="each cap's search result", zorder=2)
+    if front:
+        # the front as a step: the cheapest known cycle with t_k <= the value on the x axis
+        t_end = max([r.cap for r in rows] + [front[-1].cycle_time])
+        top.step([p.cycle_time for p in front] + [t_end], [p.f for p in front] + [front[-1].f],
+                 where="post", color="#1f77b4", lw=1.2, zorder=3,
+                 label="front: cheapest known cycle with t_k <= x")
+        for passed, style in ((True, dict(marker="o", color="#2ca02c", label="front point: validation passed")),
+                              (False, dict(marker="X", color="#d62728", label="front point: validation FAILED"))):
+            sel = [p for p in front if p.passed == passed]
+            if sel:
+                top.scatter([p.cycle_time for p in sel], [p.f for p in sel], s=45, zorder=4,
+                            marker=style["marker"], color=style["color"], label=style["label"])
+        for p in front:
+            top.annotate(f"{p.f:.0f}", (p.cycle_time, p.f), textcoords="offset points",
+                         xytext=(6, 6), fontsize=8)
+    top.axvline(t_fast, color="0.3", ls="--", lw=0.9,
+                label=f"shortest cycle the velocity limits allow ({t_fast:.3f} s)")
+    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
+    if misses:
+        # feasible sets shrink with the cap, so no cap below the longest miss has one either
+        top.axvspan(t_fast, max(misses), color="#d62728", alpha=0.07,
+                    label=f"no feasible cycle found under caps <= {max(misses):.3f} s")
+    shown = [p.f for p in front] + [fd.f for fd in others]
+    if shown:
+        lo, hi = min(shown), max(shown)
+        pad = max(0.08 * (hi - lo), 0.01 * abs(hi), 1e-9)
+        top.set_ylim(lo - pad, hi + 3 * pad)  # room above for the legend
+    top.ticklabel_format(axis="y", useOffset=False, style="plain")
+    top.set_ylabel("cost f [N²·m²·s]")
+    top.set_title(f"Cost-time front of scenario {sc.name!r}: {len(front)} point(s), "
+                  f"{sum(p.passed for p in front)} validated in MuJoCo")
+    top.grid(alpha=0.3)
+    top.legend(fontsize=8, loc="best", framealpha=0.85)
+    if len(front) > 1:
+        mid = [(s["cycle_time"][0] + s["cycle_time"][1]) / 2 for s in slopes]
+        bottom.bar(mid, [s["df_dt"] for s in slopes], width=[0.8 * s["dt"] for s in slopes], color="#9467bd")
+    else:
+        bottom.text(0.5, 0.5, "one point or none: no slope", transform=bottom.transAxes, ha="center",
+                    va="center", color="0.4")
+    bottom.axhline(0.0, color="0.3", lw=0.8)
+    bottom.set_ylabel("df/dt_k [N²·m²]")
+    bottom.set_xlabel("cycle time t_k [s]")
+    bottom.grid(alpha=0.3)
+    fig.savefig(path, dpi=_DPI)
+    return path

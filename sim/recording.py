@@ -2,7 +2,9 @@
 
 :func:`write_recording` writes an ``.rrd`` file with a default blueprint, so that opening it
 (``rerun recording.rrd``) shows the paper's figures without any setup. Whole series are sent at
-once with ``send_columns``; nothing is logged step by step.
+once with ``send_columns``; nothing is logged step by step. The building blocks (application id,
+timelines, series, the ``.rrd`` writer) are shared with the front's recording and live in
+:mod:`workcycle.sim.rerun_helpers`.
 
 **Timelines.**
 
@@ -71,8 +73,6 @@ Candidates:
 
 from __future__ import annotations
 
-import contextlib
-
 import math
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -84,10 +84,10 @@ import rerun.blueprint as rrb
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.pso import IterLog
 from workcycle.optimizer.scenario import Scenario
+from workcycle.sim.rerun_helpers import duration_column, lighter, log_series, rrd_file
+from workcycle.sim.rerun_helpers import time_series_view as ts
 
-__all__ = ["write_recording", "APPLICATION_ID", "ARM_FRAME_PERIOD", "JOINTS", "time_nanos"]
-
-APPLICATION_ID = "workcycle"
+__all__ = ["write_recording", "arm_frame_indices", "ARM_FRAME_PERIOD", "JOINTS"]
 
 # The 3D arm is logged once per this period of simulated time [s]: 100 frames per second of
 # cycle, smooth in the viewer and a small fraction of the samples at a 1 ms step.
@@ -108,38 +108,14 @@ _ARM_COLOR = (60, 60, 60)
 _POINT_COLOR = (214, 39, 40)
 
 # Line widths in the time-series views [ui points]: planned lines wide and pale under the thin
-# simulated ones, which they would otherwise hide (the two agree to about 1e-7 rad).
+# simulated ones, which they would otherwise hide (the two agree closely).
 _WIDTH_PLANNED, _WIDTH_SIMULATED, _WIDTH_LIMIT = 4.0, 1.5, 1.0
+
+# Marker size of the per-candidate scalars [ui points].
+_MARKER_SIZE = 4.0
 
 # Radii in the 3D view [m].
 _R_LINK, _R_JOINT, _R_PATH, _R_POINT = 0.02, 0.035, 0.006, 0.05
-
-
-def time_nanos(t) -> np.ndarray:
-    """Times as Rerun stores them on a duration timeline.
-
-    Args:
-      t: (n,) times [s].
-    Returns:
-      (n,) int64 nanoseconds, rounded to the nearest (Rerun itself would truncate float
-      seconds, which turns 0.003 s into 2 999 999 ns).
-    """
-    return np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
-
-
-def _time(t) -> rr.TimeColumn:
-    return rr.TimeColumn("time", duration=time_nanos(t).astype("timedelta64[ns]"))
-
-
-def _rgb_lighter(c, k=0.55):
-    return tuple(int(round(v + (255 - v) * k)) for v in c)
-
-
-def _series(rec, path, index, values, name, color, width, points=False) -> None:
-    style = rr.SeriesPoints(names=name, colors=[color], marker_sizes=[4.0]) if points else \
-        rr.SeriesLines(names=name, colors=[color], widths=[width])
-    rec.log(path, style, static=True)
-    rec.send_columns(path, indexes=[index], columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
 
 def _fmt(v, spec=".4g") -> str:
@@ -176,9 +152,6 @@ def _check_candidates(candidates) -> list[dict]:
 
 # -- blueprint --------------------------------------------------------------------------------
 def _blueprint() -> rrb.Blueprint:
-    def ts(origin, name, contents="$origin/**"):
-        return rrb.TimeSeriesView(origin=origin, contents=contents, name=name)
-
     joints = rrb.Vertical(ts("joints/q", "Joint angles [rad]: planned vs simulated"),
                           ts("joints/qd", "Joint velocities [rad/s]: planned vs simulated (Fig. 6)"),
                           name="Joints (Fig. 6)")
@@ -218,35 +191,35 @@ def _log_joints(rec, t, replay) -> None:
                                   ("qd", replay.qd_plan, replay.qd_sim, "rad/s")):
         for i, j in enumerate(JOINTS):
             c = _JOINT_COLORS[i]
-            _series(rec, f"joints/{kind}/planned/{j}", t, np.asarray(plan)[:, i],
-                    f"{kind}{i + 1} planned [{unit}]", _rgb_lighter(c), _WIDTH_PLANNED)
-            _series(rec, f"joints/{kind}/simulated/{j}", t, np.asarray(sim)[:, i],
-                    f"{kind}{i + 1} simulated [{unit}]", c, _WIDTH_SIMULATED)
+            log_series(rec, f"joints/{kind}/planned/{j}", [t], np.asarray(plan)[:, i],
+                       f"{kind}{i + 1} planned [{unit}]", lighter(c), width=_WIDTH_PLANNED)
+            log_series(rec, f"joints/{kind}/simulated/{j}", [t], np.asarray(sim)[:, i],
+                       f"{kind}{i + 1} simulated [{unit}]", c, width=_WIDTH_SIMULATED)
 
 
 def _log_torques(rec, t, time, replay) -> None:
     limit = np.asarray(replay.torque_limit, dtype=float)
-    ends = _time([time[0], time[-1]])
+    ends = duration_column("time", [time[0], time[-1]])
     arrays = {"analytic": replay.tau_ff, "commanded": replay.tau_cmd, "applied": replay.tau_applied,
               "required": replay.tau_required}
     widths = {"analytic": _WIDTH_PLANNED, "commanded": _WIDTH_SIMULATED, "applied": _WIDTH_SIMULATED,
               "required": _WIDTH_SIMULATED}
     for i, j in enumerate(JOINTS):
         for kind, a in arrays.items():
-            _series(rec, f"torque/{j}/{kind}", t, np.asarray(a)[:, i], f"M{i + 1} {kind} [N·m]",
-                    _TORQUE_COLORS[kind], widths[kind])
+            log_series(rec, f"torque/{j}/{kind}", [t], np.asarray(a)[:, i], f"M{i + 1} {kind} [N·m]",
+                       _TORQUE_COLORS[kind], width=widths[kind])
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
-            _series(rec, f"torque/{j}/limit/{side}", ends, [sign * limit[i]] * 2,
-                    f"{'+' if sign > 0 else '−'}M{i + 1},max [N·m]", _LIMIT_COLOR, _WIDTH_LIMIT)
+            log_series(rec, f"torque/{j}/limit/{side}", [ends], [sign * limit[i]] * 2,
+                       f"{'+' if sign > 0 else '−'}M{i + 1},max [N·m]", _LIMIT_COLOR, width=_WIDTH_LIMIT)
 
 
 def _log_tracking(rec, t, replay) -> None:
     err = np.asarray(replay.q_sim) - np.asarray(replay.q_plan)
     for i, j in enumerate(JOINTS):
-        _series(rec, f"tracking/q_error/{j}", t, err[:, i], f"q{i + 1} sim − plan [rad]", _JOINT_COLORS[i],
-                _WIDTH_SIMULATED)
+        log_series(rec, f"tracking/q_error/{j}", [t], err[:, i], f"q{i + 1} sim − plan [rad]", _JOINT_COLORS[i],
+                   width=_WIDTH_SIMULATED)
     ee = np.linalg.norm(np.asarray(replay.ee_sim) - np.asarray(replay.ee_plan), axis=1)
-    _series(rec, "tracking/ee_error", t, ee, "|ee sim − plan| [m]", _SIMULATED_COLOR, _WIDTH_SIMULATED)
+    log_series(rec, "tracking/ee_error", [t], ee, "|ee sim − plan| [m]", _SIMULATED_COLOR, width=_WIDTH_SIMULATED)
 
 
 def arm_frame_indices(time, period: float = ARM_FRAME_PERIOD) -> np.ndarray:
@@ -271,7 +244,7 @@ def _log_world(rec, time, scenario, replay) -> None:
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     idx = arm_frame_indices(time)
     pts = joint_positions(np.asarray(replay.q_sim)[idx], arm)  # (k, 4, 3)
-    frames = _time(np.asarray(time)[idx])
+    frames = duration_column("time", np.asarray(time)[idx])
     rec.log("world/arm/links", rr.LineStrips3D.from_fields(radii=[_R_LINK], colors=[_ARM_COLOR]), static=True)
     rec.send_columns("world/arm/links", indexes=[frames], columns=rr.LineStrips3D.columns(strips=pts))
     rec.log("world/arm/joints", rr.Points3D.from_fields(radii=[_R_JOINT], colors=[_JOINT_COLORS[1]]), static=True)
@@ -304,12 +277,12 @@ def _log_search(rec, history: Sequence[IterLog]) -> None:
         "evaluations": ("evaluations", [float(h.evaluations) for h in history], (127, 127, 127)),
     }
     for key, (name, values, color) in cols.items():
-        _series(rec, f"search/{key}", it, values, name, color, _WIDTH_SIMULATED)
+        log_series(rec, f"search/{key}", [it], values, name, color, width=_WIDTH_SIMULATED)
     bx = np.array([np.asarray(h.best_x, dtype=float) for h in history])
     for m, key in enumerate(_X_NAMES[: bx.shape[1]]):
         unit = "rad/s" if key.startswith("v") else "s"
-        _series(rec, f"search/best_x/{key}", it, bx[:, m], f"{key} [{unit}]", _JOINT_COLORS[m % 3],
-                _WIDTH_PLANNED if key.startswith("v") else _WIDTH_SIMULATED)
+        log_series(rec, f"search/best_x/{key}", [it], bx[:, m], f"{key} [{unit}]", _JOINT_COLORS[m % 3],
+                   width=_WIDTH_PLANNED if key.startswith("v") else _WIDTH_SIMULATED)
     phases = [h.phase for h in history]
     change = [k for k in range(len(history)) if k == 0 or phases[k] != phases[k - 1]]
     rec.send_columns("search/phase",
@@ -349,13 +322,13 @@ def _log_candidates(rec, cands: list[dict], shown_x) -> None:
     f = np.array([float(c["f"]) if c["f"] is not None else math.nan for c in cands])
     rec.log("candidates/f_bars", rr.BarChart(np.nan_to_num(f, nan=0.0), color=_SIMULATED_COLOR), static=True)
     idx = rr.TimeColumn("candidate", sequence=np.array([int(c["index"]) for c in cands], dtype=np.int64))
-    _series(rec, "candidates/f", idx, f, "f", (31, 119, 180), 0, points=True)
-    _series(rec, "candidates/cycle_time", idx, [float(c["cycle_time"]) for c in cands], "t_k [s]",
-            (255, 127, 14), 0, points=True)
-    _series(rec, "candidates/feasible", idx, [float(bool(c["feasible"])) for c in cands], "feasible (1/0)",
-            (148, 103, 189), 0, points=True)
-    _series(rec, "candidates/passed", idx, [float(bool(c["passed"])) for c in cands], "passed (1/0)",
-            (44, 160, 44), 0, points=True)
+    log_series(rec, "candidates/f", [idx], f, "f", (31, 119, 180), marker_size=_MARKER_SIZE)
+    log_series(rec, "candidates/cycle_time", [idx], [float(c["cycle_time"]) for c in cands], "t_k [s]",
+               (255, 127, 14), marker_size=_MARKER_SIZE)
+    log_series(rec, "candidates/feasible", [idx], [float(bool(c["feasible"])) for c in cands], "feasible (1/0)",
+               (148, 103, 189), marker_size=_MARKER_SIZE)
+    log_series(rec, "candidates/passed", [idx], [float(bool(c["passed"])) for c in cands], "passed (1/0)",
+               (44, 160, 44), marker_size=_MARKER_SIZE)
 
 
 def _summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
@@ -381,28 +354,6 @@ def _summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
         "is on `iteration` and the candidates' scalars on `candidate`: pick the timeline in the time panel.",
     ]
     return "\n".join(lines) + "\n"
-
-
-@contextlib.contextmanager
-def rrd_file(path: Path, blueprint, name: str, recording_id=None):
-    """A recording stream saved to ``path`` with a default blueprint, whole or not at all.
-
-    Yields the stream. On leaving, the stream is disconnected (which writes the footer); if the
-    body raised, the partial file is removed. Raises OSError if no file was written.
-    """
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-    ok = False
-    try:
-        rec.save(path, default_blueprint=blueprint)
-        rec.send_recording_name(name)
-        yield rec
-        ok = True
-    finally:
-        rec.disconnect()
-        if not ok:
-            path.unlink(missing_ok=True)
-    if not path.is_file() or path.stat().st_size == 0:
-        raise OSError(f"recording: {str(path)!r} was not written")
 
 
 def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog],
@@ -442,7 +393,7 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
     time = np.asarray(replay.time, dtype=float)
     with rrd_file(path, _blueprint(), f"{scenario.name}: t_k {replay.cycle_time:.3f} s",
                   recording_id) as rec:
-        t = _time(time)
+        t = duration_column("time", time)
         _log_joints(rec, t, replay)
         _log_torques(rec, t, time, replay)
         _log_tracking(rec, t, replay)

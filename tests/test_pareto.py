@@ -228,12 +228,13 @@ def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, w
     sc, *_, doc = lowg
     monkeypatch.setattr(pareto, "_search", _fake_search(doc["front"][0]["x"]))
     import workcycle.sim.pipeline
+    import workcycle.sim.recording_front
 
     def boom(*a, **k):
         raise KeyboardInterrupt if where == "recording" else OSError("disk full")
 
     if where == "recording":
-        monkeypatch.setattr(pareto, "write_recording", boom)
+        monkeypatch.setattr(workcycle.sim.recording_front, "write_front_recording", boom)
     else:
         monkeypatch.setattr(workcycle.sim.pipeline, "versions", boom)
     with pytest.raises((KeyboardInterrupt, OSError)):

@@ -1,7 +1,8 @@
-"""The PNG figures of `workcycle run --plots`."""
+"""The PNG figures of `workcycle run --plots` and `workcycle pareto --plots`."""
 
 import struct
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -10,7 +11,8 @@ pytest.importorskip("matplotlib")
 
 from workcycle.optimizer.scenario import load  # noqa: E402
 from workcycle.optimizer.search import optimize  # noqa: E402
-from workcycle.sim.plots import FILES, MISSING_MATPLOTLIB, write_plots  # noqa: E402
+from workcycle.sim.plots import (FILES, MISSING_MATPLOTLIB, require_matplotlib, write_front_plot,  # noqa: E402
+                                 write_plots)
 from workcycle.sim.replay import replay as run_replay  # noqa: E402
 
 # A feasible cycle of the paper's scenario near the optimum.
@@ -26,6 +28,7 @@ MIN_INK = 0.02
 
 
 def _png_size(path):
+    """(width, height) [px] of a PNG file, from its IHDR chunk."""
     data = path.read_bytes()
     assert data[:8] == PNG_SIGNATURE, f"{path.name}: not a PNG"
     assert data[12:16] == b"IHDR", f"{path.name}: no IHDR chunk"
@@ -41,8 +44,6 @@ def inputs():
 
 
 def test_writes_the_four_figures(inputs, tmp_path):
-    import matplotlib.image
-
     sc, rep, history = inputs
     paths = write_plots(tmp_path, sc, rep, history)
     assert [p.name for p in paths] == list(FILES.values())
@@ -50,8 +51,7 @@ def test_writes_the_four_figures(inputs, tmp_path):
         assert p.parent == tmp_path and p.is_file()
         w, h = _png_size(p)
         assert MIN_WIDTH <= w <= MAX_SIDE and MIN_HEIGHT <= h <= MAX_SIDE, f"{p.name}: {w}x{h}"
-        img = matplotlib.image.imread(p)
-        ink = np.mean(np.any(img[..., :3] < 0.95, axis=-1))
+        ink = _ink(p)
         assert ink >= MIN_INK, f"{p.name}: looks blank ({ink:.3%} ink)"
 
 
@@ -77,3 +77,45 @@ def test_missing_matplotlib_is_a_one_line_error(inputs, tmp_path, monkeypatch):
         write_plots(tmp_path, sc, rep, history)
     assert str(e.value) == MISSING_MATPLOTLIB == "--plots: needs matplotlib; install workcycle[plots]"
     assert list(tmp_path.iterdir()) == []
+
+
+def _ink(path):
+    """Share of the pixels that are not white."""
+    import matplotlib.image
+
+    img = matplotlib.image.imread(path)
+    return np.mean(np.any(img[..., :3] < 0.95, axis=-1))
+
+
+def _front(*points):
+    """Front points (index, f, t_k, passed) and their slopes, as the pareto job passes them."""
+    front = [SimpleNamespace(index=k, f=f, cycle_time=tk, passed=ok) for k, (f, tk, ok) in enumerate(points)]
+    slopes = [{"cycle_time": [a.cycle_time, b.cycle_time], "dt": b.cycle_time - a.cycle_time,
+               "df_dt": (b.f - a.f) / (b.cycle_time - a.cycle_time)} for a, b in zip(front[:-1], front[1:])]
+    return front, slopes
+
+
+def _cap(cap, found=None):
+    return SimpleNamespace(cap=cap, found=found)
+
+
+@pytest.mark.parametrize("case", ["front", "one point", "nothing feasible"])
+def test_front_plot(tmp_path, case):
+    sc = SimpleNamespace(name="stub")
+    found = SimpleNamespace(f=5200.0, cycle_time=5.1, feasible=True)
+    miss = SimpleNamespace(f=9000.0, cycle_time=4.4, feasible=False)
+    front, slopes = {"front": _front((6100.0, 4.6, True), (5000.0, 5.2, False), (4700.0, 6.0, True)),
+                     "one point": _front((4700.0, 6.0, True)), "nothing feasible": _front()}[case]
+    rows = [_cap(4.3), _cap(4.4, miss)] + ([_cap(5.5, found)] if front else [])
+    path = write_front_plot(tmp_path / "front.png", sc, front, rows, slopes, 4.2)
+    assert path == tmp_path / "front.png"
+    w, h = _png_size(path)
+    assert MIN_WIDTH <= w <= MAX_SIDE and MIN_HEIGHT <= h <= MAX_SIDE, f"{w}x{h}"
+    assert _ink(path) >= MIN_INK, "the figure looks blank"
+
+
+def test_require_matplotlib(monkeypatch):
+    require_matplotlib()  # installed here
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
+    with pytest.raises(ValueError, match="^--plots: needs matplotlib"):
+        require_matplotlib()

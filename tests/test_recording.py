@@ -9,7 +9,8 @@ from rerun.chunk import RrdReader
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
-from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, time_nanos, write_recording
+from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, write_recording
+from workcycle.sim.rerun_helpers import APPLICATION_ID, time_nanos
 from workcycle.sim.replay import validate
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
@@ -101,7 +102,7 @@ def test_stores(run):
     *_, path, _ = run
     reader = RrdReader(path)
     (recording,) = reader.recordings()
-    assert recording.application_id == "workcycle"
+    assert recording.application_id == APPLICATION_ID == "workcycle"
     assert recording.recording_id == RECORDING_ID
     assert len(reader.blueprints()) == 1, "the default blueprint must ship in the file"
 

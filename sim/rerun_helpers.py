@@ -1,0 +1,119 @@
+"""Building blocks shared by the Rerun recordings of workcycle.
+
+Both recordings, the run's (:mod:`workcycle.sim.recording`) and the cost-time front's
+(:mod:`workcycle.sim.recording_front`), are written with these helpers: one application id, one
+way to put seconds on a duration timeline, one way to log a whole scalar series with its style,
+one time-series view and one ``.rrd`` writer that leaves the file whole or not at all.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import Iterator, Sequence
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+__all__ = ["APPLICATION_ID", "LIGHTEN", "time_nanos", "duration_column", "lighter", "log_series",
+           "time_series_view", "rrd_file"]
+
+#: The Rerun application id of every workcycle recording.
+APPLICATION_ID = "workcycle"
+
+#: Default share of the way from a colour to white taken by :func:`lighter` (0: unchanged, 1: white).
+LIGHTEN = 0.55
+
+
+def time_nanos(t) -> np.ndarray:
+    """Times as Rerun stores them on a duration timeline.
+
+    Args:
+      t: (n,) times [s].
+    Returns:
+      (n,) int64 nanoseconds, rounded to the nearest (Rerun itself would truncate float
+      seconds, which turns 0.003 s into 2 999 999 ns).
+    """
+    return np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+
+
+def duration_column(timeline: str, t) -> rr.TimeColumn:
+    """A duration timeline column.
+
+    Args:
+      timeline: the timeline's name (e.g. ``"time"``, ``"cycle_time"``).
+      t: (n,) times [s], stored to the nearest nanosecond (:func:`time_nanos`).
+    """
+    return rr.TimeColumn(timeline, duration=time_nanos(t).astype("timedelta64[ns]"))
+
+
+def lighter(color: Sequence[int], k: float = LIGHTEN) -> tuple[int, ...]:
+    """The colour ``k`` of the way to white.
+
+    Args:
+      color: an RGB colour, components 0-255.
+      k: the share of the way to white, 0 to 1.
+    Returns:
+      The RGB colour, components rounded to integers.
+    """
+    return tuple(int(round(v + (255 - v) * k)) for v in color)
+
+
+def log_series(rec: rr.RecordingStream, entity: str, indexes: Sequence[rr.TimeColumn], values,
+               name: str, color: Sequence[int], *, width: float | None = None,
+               marker_size: float | None = None) -> None:
+    """Log a whole scalar series at once, with its static style.
+
+    The style is a line (``width``) or markers (``marker_size``): give exactly one.
+
+    Args:
+      rec: the recording stream.
+      entity: the entity path.
+      indexes: the time columns of the n samples (one or more timelines).
+      values: (n,) the scalars, in the series' unit.
+      name: the series' name in the legend.
+      color: its RGB colour, components 0-255.
+      width: the line width [ui points].
+      marker_size: the marker size [ui points].
+    """
+    if (width is None) == (marker_size is None):
+        raise TypeError("log_series: give exactly one of width and marker_size")
+    style = (rr.SeriesLines(names=name, colors=[color], widths=[width]) if marker_size is None
+             else rr.SeriesPoints(names=name, colors=[color], marker_sizes=[marker_size]))
+    rec.log(entity, style, static=True)
+    rec.send_columns(entity, indexes=list(indexes),
+                     columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+
+def time_series_view(origin: str, name: str, contents: str | list[str] = "$origin/**") -> rrb.TimeSeriesView:
+    """A time-series view of the entities under ``origin`` (or those ``contents`` selects)."""
+    return rrb.TimeSeriesView(origin=origin, contents=contents, name=name)
+
+
+@contextlib.contextmanager
+def rrd_file(path: Path, blueprint: rrb.Blueprint, name: str,
+             recording_id: str | None = None) -> Iterator[rr.RecordingStream]:
+    """A recording stream saved to ``path`` with a default blueprint, whole or not at all.
+
+    Args:
+      path: the ``.rrd`` file; an existing file is replaced.
+      blueprint: the default blueprint stored with the recording.
+      name: the recording's name, shown by the viewer.
+      recording_id: the Rerun recording id; None lets Rerun draw a random one.
+    Yields the stream. On leaving, the stream is disconnected (which writes the footer); if the
+    body raised, the partial file is removed. Raises OSError if no file was written.
+    """
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+    ok = False
+    try:
+        rec.save(path, default_blueprint=blueprint)
+        rec.send_recording_name(name)
+        yield rec
+        ok = True
+    finally:
+        rec.disconnect()
+        if not ok:
+            path.unlink(missing_ok=True)
+    if not path.is_file() or path.stat().st_size == 0:
+        raise OSError(f"recording: {str(path)!r} was not written")

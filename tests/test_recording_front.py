@@ -1,0 +1,150 @@
+"""The Rerun recording of the cost-time front, read back from the .rrd file."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pytest
+from rerun.chunk import RrdReader
+
+from workcycle.sim.recording_front import write_front_recording
+from workcycle.sim.rerun_helpers import APPLICATION_ID, time_nanos
+
+T_FAST = 4.2  # [s]
+LIMIT = np.array([10.0, 50.0, 30.0])  # [N·m]
+
+
+def _point(index, cap, f, tk, passed, reasons=()):
+    peak = LIMIT * (0.9 + 0.01 * index)
+    return SimpleNamespace(index=index, cap=cap, f=f, cycle_time=tk, peak_torque=peak, torque_limit=LIMIT,
+                           rms_torque=np.sqrt(f / tk), passed=passed, reasons=tuple(reasons))
+
+
+# Three front points in increasing t_k; the middle one fails its replay (a reason with a "|").
+FRONT = [_point(0, 4.5, 6000.0, 4.45, True), _point(1, 5.0, 5000.0, 4.9, False, ["required torque |M3| 30.1"]),
+         _point(2, 6.0, 4600.0, 5.8, True)]
+SLOPES = [{"df_dt": (b.f - a.f) / (b.cycle_time - a.cycle_time)} for a, b in zip(FRONT[:-1], FRONT[1:])]
+
+
+def _found(f, tk, feasible=True):
+    return SimpleNamespace(f=f, cycle_time=tk, feasible=feasible)
+
+
+# Caps in increasing order: skipped, no feasible cycle, and three searches that found a front point.
+ROWS = [SimpleNamespace(cap=4.3, found=None, best=None, best_f=None),
+        SimpleNamespace(cap=4.4, found=_found(7000.0, 4.4, feasible=False), best=None, best_f=None),
+        SimpleNamespace(cap=4.5, found=_found(6000.0, 4.45), best=0, best_f=6000.0),
+        SimpleNamespace(cap=5.0, found=_found(5100.0, 4.95), best=1, best_f=5000.0),
+        SimpleNamespace(cap=6.0, found=_found(4600.0, 5.8), best=2, best_f=4600.0)]
+SC = SimpleNamespace(name="stub")
+
+
+def _read(path):
+    """entity path -> {timeline (or "static") -> [record batches]}."""
+    out = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        names = sorted(chunk.timeline_names)
+        out.setdefault(chunk.entity_path, {}).setdefault(",".join(names) or "static", []).append(
+            chunk.to_record_batch())
+    return out
+
+
+def _scalars(rec, entity, timelines):
+    (batch,) = rec[entity][timelines]
+    return {name: (batch.column(name).cast(pa.int64()) if pa.types.is_duration(batch.column(name).type)
+                   else batch.column(name)).to_numpy() for name in timelines.split(",")}, \
+        pc.list_flatten(batch.column("Scalars:scalars")).to_numpy()
+
+
+@pytest.fixture(scope="module")
+def rec(tmp_path_factory):
+    path = write_front_recording(tmp_path_factory.mktemp("front") / "recording.rrd", SC, FRONT, ROWS, SLOPES,
+                                 T_FAST, recording_id="test-front")
+    reader = RrdReader(path)
+    (recording,) = reader.recordings()
+    assert (recording.application_id, recording.recording_id) == (APPLICATION_ID, "test-front")
+    assert len(reader.blueprints()) == 1, "the default blueprint must ship in the file"
+    return _read(path)
+
+
+def test_front_on_its_two_timelines(rec):
+    idx, f = _scalars(rec, "/front/f", "cycle_time,front_point")
+    np.testing.assert_array_equal(idx["front_point"], [0, 1, 2])
+    np.testing.assert_array_equal(idx["cycle_time"], time_nanos([p.cycle_time for p in FRONT]))
+    np.testing.assert_array_equal(f, [p.f for p in FRONT])
+    for entity, expected in (("front/cap", [p.cap for p in FRONT]), ("front/passed_flag", [1.0, 0.0, 1.0]),
+                             ("front/peak_torque/j3", [p.peak_torque[2] for p in FRONT]),
+                             ("front/torque_limit/j2", [50.0] * 3),
+                             ("front/rms_torque", [p.rms_torque for p in FRONT])):
+        np.testing.assert_array_equal(_scalars(rec, "/" + entity, "cycle_time,front_point")[1], expected,
+                                      err_msg=entity)
+
+
+def test_points_by_verdict(rec):
+    idx, f = _scalars(rec, "/front/passed/f", "cycle_time,front_point")
+    np.testing.assert_array_equal(idx["front_point"], [0, 2])
+    np.testing.assert_array_equal(f, [6000.0, 4600.0])
+    idx, f = _scalars(rec, "/front/failed/f", "cycle_time,front_point")
+    np.testing.assert_array_equal(idx["front_point"], [1])
+    np.testing.assert_array_equal(f, [5000.0])
+
+
+def test_slope_at_the_longer_point_of_each_pair(rec):
+    idx, v = _scalars(rec, "/front/slope", "cycle_time,front_point")
+    np.testing.assert_array_equal(idx["front_point"], [1, 2])
+    np.testing.assert_array_equal(v, [s["df_dt"] for s in SLOPES])
+
+
+def test_sweep_on_the_cap_timeline(rec):
+    idx, best = _scalars(rec, "/sweep/best_f", "cap")
+    np.testing.assert_array_equal(idx["cap"], time_nanos([4.5, 5.0, 6.0]))
+    np.testing.assert_array_equal(best, [6000.0, 5000.0, 4600.0])
+    idx, tk = _scalars(rec, "/sweep/search_cycle_time", "cap")
+    np.testing.assert_array_equal(idx["cap"], time_nanos([4.5, 5.0, 6.0]))  # the infeasible cap is left out
+    np.testing.assert_array_equal(tk, [4.45, 4.95, 5.8])
+
+
+def test_scatter_in_the_unit_box(rec):
+    (batch,) = rec["/front/scatter"]["static"][-1:]
+    xy = np.array(batch.column("Points2D:positions")[0].as_py())
+    assert xy.shape == (3, 2)
+    assert np.all(np.diff(xy[:, 0]) > 0), "t_k increases to the right"
+    assert np.all(np.diff(xy[:, 1]) > 0), "y points down: the cheapest point is lowest, i.e. has the largest y"
+    assert xy[:, 1].min() > 0 and xy[:, 1].max() < 1
+    assert batch.column("Points2D:labels")[0].as_py()[1] == "#1: t_k 4.900 s, f 5000.0"
+
+
+def test_table(rec):
+    (batch,) = rec["/front/table"]["static"][-1:]
+    (text,) = batch.column("TextDocument:text")[0].as_py()
+    front_rows = [line for line in text.split("## Sweep")[0].splitlines() if line.startswith("| ") and line[2].isdigit()]
+    assert len(front_rows) == 3
+    assert "FAILED: required torque \\|M3\\| 30.1" in front_rows[1]
+    assert front_rows[0].split("|")[7].strip() == "–" and front_rows[1].split("|")[7].strip() == "-2222.2"
+    sweep = text.split("## Sweep")[1]
+    assert "| 4.3000 | skipped | – |" in sweep and "| 4.4000 | no feasible cycle | – |" in sweep
+    assert "| 5.0000 | f 5100.00, t_k 4.9500 s | #1 |" in sweep
+
+
+def test_empty_front(tmp_path):
+    rows = ROWS[:2]
+    rec = _read(write_front_recording(tmp_path / "r.rrd", SC, [], rows, [], T_FAST))
+    assert "/front/table" in rec
+    assert not any(e.startswith("/front/") and e != "/front/table" for e in rec)
+    assert not any(e.startswith("/sweep/") for e in rec)
+
+
+def test_errors_leave_no_file(tmp_path, monkeypatch):
+    import workcycle.sim.recording_front
+
+    with pytest.raises(FileNotFoundError):
+        write_front_recording(tmp_path / "missing" / "r.rrd", SC, FRONT, ROWS, SLOPES, T_FAST)
+
+    def boom(rec, rows):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(workcycle.sim.recording_front, "_log_sweep", boom)
+    with pytest.raises(RuntimeError, match="boom"):
+        write_front_recording(tmp_path / "r.rrd", SC, FRONT, ROWS, SLOPES, T_FAST)
+    assert list(tmp_path.iterdir()) == []
