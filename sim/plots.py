@@ -24,7 +24,7 @@ f against t_k with the validation verdicts, and the slope df/dt_k between neighb
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -75,7 +75,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import rerun as rr
@@ -84,7 +84,8 @@ import rerun.blueprint as rrb
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.pso import IterLog
 from workcycle.optimizer.scenario import Scenario
-from workcycle.sim.rerun_helpers import duration_column, lighter, log_series, rrd_file
+from workcycle.sim.rerun_helpers import (BLUE, GREEN, GREY, JOINT_COLORS, ORANGE, PURPLE, RED, duration_column,
+                                         lighter, log_series, rrd_file)
 from workcycle.sim.rerun_helpers import time_series_view as ts
 
 __all__ = ["write_recording", "arm_frame_indices", "ARM_FRAME_PERIOD", "JOINTS"]
@@ -97,15 +98,13 @@ JOINTS = ("j1", "j2", "j3")
 _X_NAMES = ("v1", "v2", "v3", "t1", "t2", "t3", "ta1", "ta2", "ta3", "tz1", "tz2", "tz3")
 
 # Colours (RGB): one per joint, and one per kind of torque.
-_JOINT_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44))
-_TORQUE_COLORS = {"analytic": (31, 119, 180), "commanded": (255, 127, 14), "applied": (44, 160, 44),
-                  "required": (148, 103, 189)}
-_LIMIT_COLOR = (214, 39, 40)
+_TORQUE_COLORS = {"analytic": BLUE, "commanded": ORANGE, "applied": GREEN, "required": PURPLE}
+_LIMIT_COLOR = RED
 _PLANNED_COLOR = (150, 150, 150)
-_SIMULATED_COLOR = (31, 119, 180)
-_ELBOW_COLOR = (255, 127, 14)
+_SIMULATED_COLOR = BLUE
+_ELBOW_COLOR = ORANGE
 _ARM_COLOR = (60, 60, 60)
-_POINT_COLOR = (214, 39, 40)
+_POINT_COLOR = RED
 
 # Line widths in the time-series views [ui points]: planned lines wide and pale under the thin
 # simulated ones, which they would otherwise hide (the two agree closely).
@@ -190,7 +189,7 @@ def _log_joints(rec, t, replay) -> None:
     for kind, plan, sim, unit in (("q", replay.q_plan, replay.q_sim, "rad"),
                                   ("qd", replay.qd_plan, replay.qd_sim, "rad/s")):
         for i, j in enumerate(JOINTS):
-            c = _JOINT_COLORS[i]
+            c = JOINT_COLORS[i]
             log_series(rec, f"joints/{kind}/planned/{j}", [t], np.asarray(plan)[:, i],
                        f"{kind}{i + 1} planned [{unit}]", lighter(c), width=_WIDTH_PLANNED)
             log_series(rec, f"joints/{kind}/simulated/{j}", [t], np.asarray(sim)[:, i],
@@ -216,7 +215,7 @@ def _log_torques(rec, t, time, replay) -> None:
 def _log_tracking(rec, t, replay) -> None:
     err = np.asarray(replay.q_sim) - np.asarray(replay.q_plan)
     for i, j in enumerate(JOINTS):
-        log_series(rec, f"tracking/q_error/{j}", [t], err[:, i], f"q{i + 1} sim − plan [rad]", _JOINT_COLORS[i],
+        log_series(rec, f"tracking/q_error/{j}", [t], err[:, i], f"q{i + 1} sim − plan [rad]", JOINT_COLORS[i],
                    width=_WIDTH_SIMULATED)
     ee = np.linalg.norm(np.asarray(replay.ee_sim) - np.asarray(replay.ee_plan), axis=1)
     log_series(rec, "tracking/ee_error", [t], ee, "|ee sim − plan| [m]", _SIMULATED_COLOR, width=_WIDTH_SIMULATED)
@@ -247,7 +246,7 @@ def _log_world(rec, time, scenario, replay) -> None:
     frames = duration_column("time", np.asarray(time)[idx])
     rec.log("world/arm/links", rr.LineStrips3D.from_fields(radii=[_R_LINK], colors=[_ARM_COLOR]), static=True)
     rec.send_columns("world/arm/links", indexes=[frames], columns=rr.LineStrips3D.columns(strips=pts))
-    rec.log("world/arm/joints", rr.Points3D.from_fields(radii=[_R_JOINT], colors=[_JOINT_COLORS[1]]), static=True)
+    rec.log("world/arm/joints", rr.Points3D.from_fields(radii=[_R_JOINT], colors=[JOINT_COLORS[1]]), static=True)
     rec.send_columns("world/arm/joints", indexes=[frames],
                      columns=rr.Points3D.columns(positions=pts.reshape(-1, 3)).partition(np.full(len(idx), 4)))
     rec.log("world/path/planned", rr.LineStrips3D([np.asarray(replay.ee_plan)], radii=[_R_PATH * 1.6],
@@ -269,19 +268,19 @@ def _log_search(rec, history: Sequence[IterLog]) -> None:
         return
     it = rr.TimeColumn("iteration", sequence=np.array([h.iteration for h in history], dtype=np.int64))
     cols = {
-        "best_f": ("best f", [h.best_f for h in history], (31, 119, 180)),
-        "best_penalty": ("penalty F of the best", [h.best_penalty for h in history], (214, 39, 40)),
-        "best_violation": ("violation of the best", [h.best_violation for h in history], (255, 127, 14)),
-        "spread": ("swarm spread [box fraction]", [h.spread for h in history], (44, 160, 44)),
-        "best_feasible": ("best is feasible (1/0)", [float(h.best_feasible) for h in history], (148, 103, 189)),
-        "evaluations": ("evaluations", [float(h.evaluations) for h in history], (127, 127, 127)),
+        "best_f": ("best f", [h.best_f for h in history], BLUE),
+        "best_penalty": ("penalty F of the best", [h.best_penalty for h in history], RED),
+        "best_violation": ("violation of the best", [h.best_violation for h in history], ORANGE),
+        "spread": ("swarm spread [box fraction]", [h.spread for h in history], GREEN),
+        "best_feasible": ("best is feasible (1/0)", [float(h.best_feasible) for h in history], PURPLE),
+        "evaluations": ("evaluations", [float(h.evaluations) for h in history], GREY),
     }
     for key, (name, values, color) in cols.items():
         log_series(rec, f"search/{key}", [it], values, name, color, width=_WIDTH_SIMULATED)
     bx = np.array([np.asarray(h.best_x, dtype=float) for h in history])
     for m, key in enumerate(_X_NAMES[: bx.shape[1]]):
         unit = "rad/s" if key.startswith("v") else "s"
-        log_series(rec, f"search/best_x/{key}", [it], bx[:, m], f"{key} [{unit}]", _JOINT_COLORS[m % 3],
+        log_series(rec, f"search/best_x/{key}", [it], bx[:, m], f"{key} [{unit}]", JOINT_COLORS[m % 3],
                    width=_WIDTH_PLANNED if key.startswith("v") else _WIDTH_SIMULATED)
     phases = [h.phase for h in history]
     change = [k for k in range(len(history)) if k == 0 or phases[k] != phases[k - 1]]
@@ -322,13 +321,13 @@ def _log_candidates(rec, cands: list[dict], shown_x) -> None:
     f = np.array([float(c["f"]) if c["f"] is not None else math.nan for c in cands])
     rec.log("candidates/f_bars", rr.BarChart(np.nan_to_num(f, nan=0.0), color=_SIMULATED_COLOR), static=True)
     idx = rr.TimeColumn("candidate", sequence=np.array([int(c["index"]) for c in cands], dtype=np.int64))
-    log_series(rec, "candidates/f", [idx], f, "f", (31, 119, 180), marker_size=_MARKER_SIZE)
+    log_series(rec, "candidates/f", [idx], f, "f", BLUE, marker_size=_MARKER_SIZE)
     log_series(rec, "candidates/cycle_time", [idx], [float(c["cycle_time"]) for c in cands], "t_k [s]",
-               (255, 127, 14), marker_size=_MARKER_SIZE)
+               ORANGE, marker_size=_MARKER_SIZE)
     log_series(rec, "candidates/feasible", [idx], [float(bool(c["feasible"])) for c in cands], "feasible (1/0)",
-               (148, 103, 189), marker_size=_MARKER_SIZE)
+               PURPLE, marker_size=_MARKER_SIZE)
     log_series(rec, "candidates/passed", [idx], [float(bool(c["passed"])) for c in cands], "passed (1/0)",
-               (44, 160, 44), marker_size=_MARKER_SIZE)
+               GREEN, marker_size=_MARKER_SIZE)
 
 
 def _summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:

@@ -30,21 +30,18 @@ table. The building blocks are shared with the run's recording (:mod:`workcycle.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from workcycle.optimizer.scenario import Scenario
-from workcycle.sim.rerun_helpers import duration_column, lighter, log_series, rrd_file
+from workcycle.sim.rerun_helpers import (BLUE, GREEN, GREY, JOINT_COLORS, PURPLE, RED, duration_column, lighter,
+                                         log_series, rrd_file)
 from workcycle.sim.rerun_helpers import time_series_view as ts
 
 __all__ = ["write_front_recording"]
-
-# Colours (RGB).
-_BLUE, _GREEN, _RED, _GREY, _PURPLE = (31, 119, 180), (44, 160, 44), (214, 39, 40), (127, 127, 127), (148, 103, 189)
-_JOINT_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44))
 
 # Series styles [ui points].
 _LINE_WIDTH, _MARKER_SIZE = 1.5, 6.0
@@ -76,8 +73,8 @@ def _scatter_frame(front, rows, t_fast):
 
 def _front_markdown(sc: Scenario, front, rows, slopes, t_fast) -> str:
     lines = [f"# {sc.name}: cost-time front", "",
-             f"{len(front)} front point(s), {sum(p.passed for p in front)} passed the MuJoCo replay. "
-             f"Shortest cycle the velocity limits allow: {t_fast:.4f} s.", "",
+             (f"{len(front)} front point(s), {sum(p.passed for p in front)} passed the MuJoCo replay. "
+              f"Shortest cycle the velocity limits allow: {t_fast:.4f} s."), "",
              "| # | cap [s] | t_k [s] | f [N²·m²·s] | peak \\|M\\| [N·m] | RMS [N·m] | df/dt_k [N²·m²] | validation |",
              "|---|---|---|---|---|---|---|---|"]
     for p in front:
@@ -91,8 +88,8 @@ def _front_markdown(sc: Scenario, front, rows, slopes, t_fast) -> str:
         what = ("skipped" if fd is None else f"f {fd.f:.2f}, t_k {fd.cycle_time:.4f} s" if fd.feasible
                 else "no feasible cycle")
         lines.append(f"| {r.cap:.4f} | {what} | {'–' if r.best is None else f'#{r.best}'} |")
-    lines += ["", "Timelines: `cycle_time` plots the front against t_k, `front_point` by its index, "
-              "`cap` the sweep against the cap."]
+    lines += ["", ("Timelines: `cycle_time` plots the front against t_k, `front_point` by its index, "
+                   "`cap` the sweep against the cap.")]
     return "\n".join(lines) + "\n"
 
 
@@ -103,42 +100,42 @@ def _front_indexes(sel) -> list[rr.TimeColumn]:
 
 def _log_front(rec, front, slopes) -> None:
     idx = _front_indexes(front)
-    log_series(rec, "front/f", idx, [p.f for p in front], "front f [N²·m²·s]", _BLUE, width=_LINE_WIDTH)
-    for key, color in (("passed", _GREEN), ("failed", _RED)):
+    log_series(rec, "front/f", idx, [p.f for p in front], "front f [N²·m²·s]", BLUE, width=_LINE_WIDTH)
+    for key, color in (("passed", GREEN), ("failed", RED)):
         sel = [p for p in front if p.passed == (key == "passed")]
         if sel:
             log_series(rec, f"front/{key}/f", _front_indexes(sel), [p.f for p in sel],
                        f"f, validation {key}", color, marker_size=_MARKER_SIZE)
-    log_series(rec, "front/cycle_time", idx, [p.cycle_time for p in front], "t_k [s]", _BLUE,
+    log_series(rec, "front/cycle_time", idx, [p.cycle_time for p in front], "t_k [s]", BLUE,
                marker_size=_MARKER_SIZE)
-    log_series(rec, "front/cap", idx, [p.cap for p in front], "cap t^(k) [s]", _GREY, marker_size=_MARKER_SIZE)
+    log_series(rec, "front/cap", idx, [p.cap for p in front], "cap t^(k) [s]", GREY, marker_size=_MARKER_SIZE)
     log_series(rec, "front/rms_torque", idx, [p.rms_torque for p in front],
-               "weighted RMS torque [N·m]", _PURPLE, marker_size=_MARKER_SIZE)
+               "weighted RMS torque [N·m]", PURPLE, marker_size=_MARKER_SIZE)
     log_series(rec, "front/passed_flag", idx, [float(p.passed) for p in front], "passed (1/0)",
-               _GREEN, marker_size=_MARKER_SIZE)
+               GREEN, marker_size=_MARKER_SIZE)
     for i in range(3):
         log_series(rec, f"front/peak_torque/j{i + 1}", idx, [p.peak_torque[i] for p in front],
-                   f"peak |M{i + 1}| [N·m]", _JOINT_COLORS[i], marker_size=_MARKER_SIZE)
+                   f"peak |M{i + 1}| [N·m]", JOINT_COLORS[i], marker_size=_MARKER_SIZE)
         log_series(rec, f"front/torque_limit/j{i + 1}", idx, [p.torque_limit[i] for p in front],
-                   f"M{i + 1},max [N·m]", lighter(_JOINT_COLORS[i]), width=_LINE_WIDTH)
+                   f"M{i + 1},max [N·m]", lighter(JOINT_COLORS[i]), width=_LINE_WIDTH)
     if len(front) > 1:
         log_series(rec, "front/slope", _front_indexes(front[1:]), [s["df_dt"] for s in slopes],
-                   "df/dt_k [N²·m²]", _PURPLE, marker_size=_MARKER_SIZE)
+                   "df/dt_k [N²·m²]", PURPLE, marker_size=_MARKER_SIZE)
 
 
 def _log_scatter(rec, front, rows, t_fast) -> None:
     to_xy, (t_lo, t_hi, f_lo, f_hi, width) = _scatter_frame(front, rows, t_fast)
     xy = to_xy([p.cycle_time for p in front], [p.f for p in front])
     rec.log("front/scatter", rr.Points2D(
-        xy, radii=[_R_SCATTER_POINT], colors=[_GREEN if p.passed else _RED for p in front],
+        xy, radii=[_R_SCATTER_POINT], colors=[GREEN if p.passed else RED for p in front],
         labels=[f"#{p.index}: t_k {p.cycle_time:.3f} s, f {p.f:.1f}" for p in front],
         show_labels=True), static=True)
-    rec.log("front/scatter/line", rr.LineStrips2D([xy], colors=[_BLUE], radii=[_R_SCATTER_LINE]), static=True)
+    rec.log("front/scatter/line", rr.LineStrips2D([xy], colors=[BLUE], radii=[_R_SCATTER_LINE]), static=True)
     rec.log("front/scatter/frame", rr.LineStrips2D(
-        [[[0, 0], [width, 0], [width, 1], [0, 1], [0, 0]]], colors=[_GREY], radii=[_R_SCATTER_FRAME]),
+        [[[0, 0], [width, 0], [width, 1], [0, 1], [0, 0]]], colors=[GREY], radii=[_R_SCATTER_FRAME]),
         static=True)
     rec.log("front/scatter/axes", rr.Points2D(
-        [[0, 1.06], [width, 1.06], [-0.02, 1], [-0.02, 0]], radii=[_R_SCATTER_AXES], colors=[_GREY],
+        [[0, 1.06], [width, 1.06], [-0.02, 1], [-0.02, 0]], radii=[_R_SCATTER_AXES], colors=[GREY],
         labels=[f"t_k {t_lo:.3f} s", f"t_k {t_hi:.3f} s", f"f {f_lo:.1f}", f"f {f_hi:.1f}"],
         show_labels=True), static=True)
 
@@ -147,14 +144,14 @@ def _log_sweep(rec, rows) -> None:
     best = [r for r in rows if r.best is not None]
     if best:
         log_series(rec, "sweep/best_f", [duration_column("cap", [r.cap for r in best])], [r.best_f for r in best],
-                   "best front f under the cap [N²·m²·s]", _BLUE, width=_LINE_WIDTH)
+                   "best front f under the cap [N²·m²·s]", BLUE, width=_LINE_WIDTH)
     feas = [r for r in rows if r.found is not None and r.found.feasible]
     if feas:
         cap = [duration_column("cap", [r.cap for r in feas])]
-        log_series(rec, "sweep/search_f", cap, [r.found.f for r in feas], "this cap's search: f", _GREY,
+        log_series(rec, "sweep/search_f", cap, [r.found.f for r in feas], "this cap's search: f", GREY,
                    marker_size=_MARKER_SIZE)
         log_series(rec, "sweep/search_cycle_time", cap, [r.found.cycle_time for r in feas],
-                   "this cap's search: t_k [s]", _GREY, marker_size=_MARKER_SIZE)
+                   "this cap's search: t_k [s]", GREY, marker_size=_MARKER_SIZE)
 
 
 def _blueprint() -> rrb.Blueprint:

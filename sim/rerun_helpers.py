@@ -10,20 +10,27 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
-from typing import Iterator, Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-__all__ = ["APPLICATION_ID", "LIGHTEN", "time_nanos", "duration_column", "lighter", "log_series",
-           "time_series_view", "rrd_file"]
+__all__ = ["APPLICATION_ID", "BLUE", "GREEN", "GREY", "JOINT_COLORS", "LIGHTEN", "ORANGE", "PURPLE", "RED",
+           "duration_column", "lighter", "log_series", "rrd_file", "time_nanos",
+           "time_series_view"]
 
 #: The Rerun application id of every workcycle recording.
 APPLICATION_ID = "workcycle"
 
 #: Default share of the way from a colour to white taken by :func:`lighter` (0: unchanged, 1: white).
 LIGHTEN = 0.55
+
+#: The recordings' palette (RGB, 0-255): matplotlib's default colour cycle, as in the PNG figures.
+BLUE, ORANGE, GREEN, RED, PURPLE, GREY = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
+                                          (148, 103, 189), (127, 127, 127))
+#: One colour per joint, joint 1 first.
+JOINT_COLORS = (BLUE, ORANGE, GREEN)
 
 
 def time_nanos(t) -> np.ndarray:
@@ -57,7 +64,7 @@ def lighter(color: Sequence[int], k: float = LIGHTEN) -> tuple[int, ...]:
     Returns:
       The RGB colour, components rounded to integers.
     """
-    return tuple(int(round(v + (255 - v) * k)) for v in color)
+    return tuple(round(float(v + (255 - v) * k)) for v in color)
 
 
 def log_series(rec: rr.RecordingStream, entity: str, indexes: Sequence[rr.TimeColumn], values,

@@ -2,6 +2,7 @@
 
 import struct
 import sys
+from itertools import pairwise
 from types import SimpleNamespace
 
 import numpy as np
@@ -91,7 +92,7 @@ def _front(*points):
     """Front points (index, f, t_k, passed) and their slopes, as the pareto job passes them."""
     front = [SimpleNamespace(index=k, f=f, cycle_time=tk, passed=ok) for k, (f, tk, ok) in enumerate(points)]
     slopes = [{"cycle_time": [a.cycle_time, b.cycle_time], "dt": b.cycle_time - a.cycle_time,
-               "df_dt": (b.f - a.f) / (b.cycle_time - a.cycle_time)} for a, b in zip(front[:-1], front[1:])]
+               "df_dt": (b.f - a.f) / (b.cycle_time - a.cycle_time)} for a, b in pairwise(front)]
     return front, slopes
 
 

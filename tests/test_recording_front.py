@@ -1,5 +1,6 @@
 """The Rerun recording of the cost-time front, read back from the .rrd file."""
 
+from itertools import pairwise
 from types import SimpleNamespace
 
 import numpy as np
@@ -24,7 +25,7 @@ def _point(index, cap, f, tk, passed, reasons=()):
 # Three front points in increasing t_k; the middle one fails its replay (a reason with a "|").
 FRONT = [_point(0, 4.5, 6000.0, 4.45, True), _point(1, 5.0, 5000.0, 4.9, False, ["required torque |M3| 30.1"]),
          _point(2, 6.0, 4600.0, 5.8, True)]
-SLOPES = [{"df_dt": (b.f - a.f) / (b.cycle_time - a.cycle_time)} for a, b in zip(FRONT[:-1], FRONT[1:])]
+SLOPES = [{"df_dt": (b.f - a.f) / (b.cycle_time - a.cycle_time)} for a, b in pairwise(FRONT)]
 
 
 def _found(f, tk, feasible=True):

@@ -63,8 +63,7 @@ def test_rrd_file_round_trip(tmp_path):
 
 def test_rrd_file_removes_a_partial_file(tmp_path):
     path = tmp_path / "r.rrd"
-    with pytest.raises(RuntimeError, match="boom"):
-        with rrd_file(path, rrb.Blueprint(), "partial"):
-            assert path.exists()  # the file is open by now
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), rrd_file(path, rrb.Blueprint(), "partial"):
+        assert path.exists()  # the file is open by now
+        raise RuntimeError("boom")
     assert not path.exists()
