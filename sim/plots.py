@@ -28,11 +28,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import joint_positions
 from workcycle.optimizer.pso import IterLog
 from workcycle.optimizer.scenario import Scenario
 
-__all__ = ["write_plots", "write_front_plot", "require_matplotlib", "FILES", "MISSING_MATPLOTLIB"]
+__all__ = ["write_plots", "write_front_plot", "FILES", "require_matplotlib"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -40,7 +41,22 @@ FILES = {
     "fig8": "fig8_trajectories.png",
     "convergence": "convergence.png",
 }
+# The message sim/cli.py of this revision shows for a missing matplotlib; it goes when the
+# command line maps InputError("plots", ...) to its flag.
 MISSING_MATPLOTLIB = "--plots: needs matplotlib; install workcycle[plots]"
+
+
+def require_matplotlib() -> None:
+    """Fail at once, before any work is spent, when matplotlib is missing.
+
+    Raises:
+      InputError: field "plots".
+    """
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise InputError("plots", "needs matplotlib; install workcycle[plots]") from None
+
 
 _DPI = 120
 _JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c")
@@ -52,21 +68,13 @@ def _figure(width, height):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
-        raise ValueError(MISSING_MATPLOTLIB) from None
-    # Fixed margins (set by each figure) rather than a layout engine: constrained layout is
-    # markedly slower to draw.
+        require_matplotlib()
+        raise
+    # Fixed margins (set by each figure) rather than a layout engine: constrained layout would
+    # double the time to draw.
     fig = Figure(figsize=(width, height), dpi=_DPI)
     FigureCanvasAgg(fig)
     return fig
-
-
-def require_matplotlib() -> None:
-    """Check that the figures can be drawn, before any work is spent on them.
-
-    Raises:
-      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
-    """
-    _figure(1, 1)
 
 
 def _mark_cycle_end(ax, tk) -> None:
@@ -203,7 +211,7 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     Returns:
       The paths written, in the order of :data:`FILES`.
     Raises:
-      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
+      InputError: matplotlib is not installed (:func:`require_matplotlib`).
       FileNotFoundError: folder does not exist.
     """
     folder = Path(folder)
@@ -231,7 +239,7 @@ def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes
     Args:
       path: the PNG file to write (its folder must exist); an existing file is replaced.
       sc: the scenario (its name titles the figure).
-      front: the front's points in increasing t_k (:class:`workcycle.sim.pareto.FrontPoint`, or
+      front: the front's points in increasing t_k (:class:`workcycle.sim.pareto_job.FrontPoint`, or
         objects with its attributes ``index``, ``f`` [N²·m²·s], ``cycle_time`` [s], ``passed``).
       rows: the sweep's caps in increasing cap (:class:`workcycle.sim.pareto.SweepCap`): ``cap``
         [s] and ``found`` (None when skipped; else with ``f``, ``cycle_time``, ``feasible``).
@@ -241,7 +249,7 @@ def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes
     Returns:
       The path written.
     Raises:
-      ValueError: matplotlib is not installed (the message is :data:`MISSING_MATPLOTLIB`).
+      InputError: matplotlib is not installed (:func:`require_matplotlib`).
     """
     path = Path(path)
     fig = _figure(8, 7)

@@ -182,7 +182,7 @@ def write_front_recording(path, sc: Scenario, front: Sequence, rows: Sequence, s
     Args:
       path: the .rrd file to write (its folder must exist). An existing file is replaced.
       sc: the scenario (its name titles the recording and the table).
-      front: the front's points in increasing t_k (:class:`workcycle.sim.pareto.FrontPoint`, or
+      front: the front's points in increasing t_k (:class:`workcycle.sim.pareto_job.FrontPoint`, or
         objects with its attributes): ``index``, ``cap`` [s], ``f`` [N²·m²·s], ``cycle_time`` [s],
         ``peak_torque`` (3,) [N·m], ``torque_limit`` (3,) [N·m], ``rms_torque`` [N·m], ``passed``
         and ``reasons``.

@@ -10,10 +10,10 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
+from workcycle.optimizer.errors import InputError  # noqa: E402
 from workcycle.optimizer.scenario import load  # noqa: E402
 from workcycle.optimizer.search import optimize  # noqa: E402
-from workcycle.sim.plots import (FILES, MISSING_MATPLOTLIB, require_matplotlib, write_front_plot,  # noqa: E402
-                                 write_plots)
+from workcycle.sim.plots import FILES, require_matplotlib, write_front_plot, write_plots  # noqa: E402
 from workcycle.sim.replay import replay as run_replay  # noqa: E402
 
 # A feasible cycle of the paper's scenario near the optimum.
@@ -69,14 +69,29 @@ def test_missing_folder(inputs, tmp_path):
         write_plots(tmp_path / "nope", sc, rep, history)
 
 
-def test_missing_matplotlib_is_a_one_line_error(inputs, tmp_path, monkeypatch):
-    sc, rep, history = inputs
+def _without_matplotlib(monkeypatch):
     # A None entry in sys.modules makes the import raise ImportError.
-    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg"):
+    for name in ("matplotlib", "matplotlib.figure", "matplotlib.backends.backend_agg"):
         monkeypatch.setitem(sys.modules, name, None)
-    with pytest.raises(ValueError) as e:
+
+
+def _is_missing_matplotlib(e):
+    return (isinstance(e, InputError) and (e.field, e.reason) == ("plots", "needs matplotlib; install workcycle[plots]")
+            and str(e) == "plots: needs matplotlib; install workcycle[plots]")
+
+
+def test_missing_matplotlib_is_bad_input_about_plots(inputs, tmp_path, monkeypatch):
+    sc, rep, history = inputs
+    _without_matplotlib(monkeypatch)
+    with pytest.raises(InputError) as e:
+        require_matplotlib()
+    assert _is_missing_matplotlib(e.value)
+    with pytest.raises(InputError) as e:
         write_plots(tmp_path, sc, rep, history)
-    assert str(e.value) == MISSING_MATPLOTLIB == "--plots: needs matplotlib; install workcycle[plots]"
+    assert _is_missing_matplotlib(e.value)
+    with pytest.raises(InputError) as e:
+        write_front_plot(tmp_path / "front.png", SimpleNamespace(name="stub"), [], [], [], 4.2)
+    assert _is_missing_matplotlib(e.value)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -113,10 +128,3 @@ def test_front_plot(tmp_path, case):
     w, h = _png_size(path)
     assert MIN_WIDTH <= w <= MAX_SIDE and MIN_HEIGHT <= h <= MAX_SIDE, f"{w}x{h}"
     assert _ink(path) >= MIN_INK, "the figure looks blank"
-
-
-def test_require_matplotlib(monkeypatch):
-    require_matplotlib()  # installed here
-    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
-    with pytest.raises(ValueError, match="^--plots: needs matplotlib"):
-        require_matplotlib()
