@@ -23,8 +23,8 @@ f against t_k with the validation verdicts, and the slope df/dt_k between neighb
 
 from __future__ import annotations
 
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 

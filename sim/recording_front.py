@@ -29,8 +29,8 @@ table. The building blocks are shared with the run's recording (:mod:`workcycle.
 
 from __future__ import annotations
 
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import rerun as rr

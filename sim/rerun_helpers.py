@@ -9,8 +9,8 @@ one time-series view and one ``.rrd`` writer that leaves the file whole or not a
 from __future__ import annotations
 
 import contextlib
-from pathlib import Path
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 import numpy as np
 import rerun as rr

@@ -10,8 +10,8 @@ from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
 from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, write_recording
-from workcycle.sim.rerun_helpers import APPLICATION_ID, time_nanos
 from workcycle.sim.replay import validate
+from workcycle.sim.rerun_helpers import APPLICATION_ID, time_nanos
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
 # v3 = 0.60907 would exceed joint 3's limit by 0.4 mN·m), and one that overloads joint 3.
