@@ -5,8 +5,8 @@ Run: python benchmarks/bench_recording.py [--repeats N] [--plots]
 Runs the default search on the paper's scenario (its time is printed but not part of the figure),
 replays the optimum at the scenario's timestep (1 ms: a ~6 s cycle is ~6 000 samples), then
 writes the recording of that replay, the search's full history and its candidate N times, and
-prints the median and fastest wall time and the file size, and the one-off import of rerun. `workcycle run` must take at most
-5 s end to end, so the recording should take well under 1 s.
+prints the median and fastest wall time and the file size, and the one-off import of rerun.
+`workcycle run` must take at most 5 s end to end, so the recording should take well under 1 s.
 """
 
 import argparse
@@ -48,6 +48,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     import rerun  # noqa: F401  (once per process; `workcycle run` counts it in its recording time)
+
     from workcycle.sim.recording import write_recording
     print(f"import rerun and sim.recording: {(time.perf_counter() - t0) * 1e3:.0f} ms (once per process)")
 

@@ -110,7 +110,8 @@ def _fig7(replay, title):
     axes = fig.subplots(3, 1, sharex=True)
     fig.subplots_adjust(left=0.08, right=0.98, top=0.92, bottom=0.11, hspace=0.25)
     for i, ax in enumerate(axes):
-        ax.plot(t, np.asarray(replay.tau_ff)[:, i], color="#1f77b4", lw=3.5, alpha=0.35, label="analytic (feed-forward)")
+        ax.plot(t, np.asarray(replay.tau_ff)[:, i], color="#1f77b4", lw=3.5, alpha=0.35,
+                label="analytic (feed-forward)")
         ax.plot(t, np.asarray(replay.tau_cmd)[:, i], color="#ff7f0e", lw=1.0, label="commanded")
         ax.plot(t, np.asarray(replay.tau_applied)[:, i], color="#2ca02c", lw=1.0, ls="--", label="applied")
         for sign in (1, -1):
@@ -138,7 +139,7 @@ def _fig8(scenario, replay, title):
     fig = _figure(13, 5)
     axes = fig.subplots(1, 3)
     fig.subplots_adjust(left=0.05, right=0.99, top=0.87, bottom=0.11, wspace=0.22)
-    for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz")):
+    for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz"), strict=True):
         for pose, name in ((pose_a, "A"), (pose_b, "B")):
             ax.plot(pose[:, a], pose[:, b], color="0.6", lw=2.5, marker="o", ms=4,
                     label="arm at A and at B" if name == "A" else None)

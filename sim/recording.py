@@ -3,8 +3,8 @@
 :func:`write_recording` writes an ``.rrd`` file with a default blueprint, so that opening it
 (``rerun recording.rrd``) shows the paper's figures without any setup. Whole series are sent at
 once with ``send_columns``; nothing is logged step by step. The building blocks (application id,
-timelines, series, the ``.rrd`` writer) are shared with the front's recording and live in
-:mod:`workcycle.sim.rerun_helpers`.
+timelines, series, the ``.rrd`` writer) and the colours are shared with the front's recording:
+:mod:`workcycle.sim.rerun_helpers`, :mod:`workcycle.sim.palette`.
 
 **Timelines.**
 
@@ -84,8 +84,8 @@ import rerun.blueprint as rrb
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.pso import IterLog
 from workcycle.optimizer.scenario import Scenario
-from workcycle.sim.rerun_helpers import (BLUE, GREEN, GREY, JOINT_COLORS, ORANGE, PURPLE, RED, duration_column,
-                                         lighter, log_series, rrd_file)
+from workcycle.sim.palette import BLUE, GREEN, GREY, JOINT_COLORS, ORANGE, PURPLE, RED, lighter
+from workcycle.sim.rerun_helpers import duration_column, log_series, rrd_file
 from workcycle.sim.rerun_helpers import time_series_view as ts
 
 __all__ = ["write_recording", "arm_frame_indices", "ARM_FRAME_PERIOD", "JOINTS"]
@@ -123,6 +123,10 @@ def _fmt(v, spec=".4g") -> str:
     except (TypeError, ValueError):
         return "–"
     return format(v, spec) if math.isfinite(v) else "–"
+
+
+def _joined(values, spec) -> str:
+    return ", ".join(format(v, spec) for v in values)
 
 
 def _check_replay(replay) -> None:
@@ -309,7 +313,8 @@ def _candidates_markdown(cands: list[dict], shown_x: np.ndarray) -> str:
         lines.append(
             f"| {c['index']}{star} | {', '.join(f'{v:.5g}' for v in x[:3])} | {', '.join(f'{v:.4g}' for v in x[3:6])} "
             f"| {_fmt(c['f'], '.2f')} | {_fmt(c['cycle_time'], '.4f')} "
-            f"| {'feasible' if c['feasible'] else 'infeasible'} | {'passed' if c['passed'] else 'FAILED'} | {reasons} |")
+            f"| {'feasible' if c['feasible'] else 'infeasible'} | {'passed' if c['passed'] else 'FAILED'} "
+            f"| {reasons} |")
     return "\n".join(lines) + "\n"
 
 
@@ -335,16 +340,17 @@ def _summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
     limit = np.asarray(replay.torque_limit, dtype=float)
     peak = np.abs(np.asarray(replay.tau_applied)).max(axis=0)
     track = np.abs(np.asarray(replay.q_sim) - np.asarray(replay.q_plan)).max(axis=0)
+    shape = f", t_a = ({_joined(x[6:9], '.4g')}) s, t_z = ({_joined(x[9:12], '.4g')}) s" if len(x) == 12 else ""
     lines = [
         f"# {scenario.name}: replayed cycle",
         "",
         scenario.description,
         "",
-        f"- x: v = ({', '.join(f'{v:.5g}' for v in x[:3])}) rad/s, t = ({', '.join(f'{v:.4g}' for v in x[3:6])}) s" + (f", t_a = ({', '.join(f'{v:.4g}' for v in x[6:9])}) s, t_z = ({', '.join(f'{v:.4g}' for v in x[9:12])}) s" if len(x) == 12 else ""),
+        f"- x: v = ({_joined(x[:3], '.5g')}) rad/s, t = ({_joined(x[3:6], '.4g')}) s{shape}",
         f"- cycle time t_k = {replay.cycle_time:.4f} s; replayed {len(replay.time) - 1} steps of "
         f"{getattr(replay, 'timestep', float(replay.time[1] - replay.time[0])) * 1e3:g} ms",
         "- peak applied torque / limit [N·m]: "
-        + ", ".join(f"{p:.3f} / {m:g}" for p, m in zip(peak, limit)),
+        + ", ".join(f"{p:.3f} / {m:g}" for p, m in zip(peak, limit, strict=True)),
         "- max tracking error [rad]: " + ", ".join(f"{e:.2e}" for e in track),
         f"- search: {n_hist} iterations; candidates: {len(cands)}, "
         f"{sum(bool(c['passed']) for c in cands)} passed",

@@ -2,7 +2,8 @@
 
 :func:`write_front_recording` writes an ``.rrd`` file with a default blueprint: the front as f
 against t_k, a 2D scatter of it, the peak torques and slopes of its points, the sweep and a
-table. The building blocks are shared with the run's recording (:mod:`workcycle.sim.rerun_helpers`).
+table. The building blocks and colours are shared with the run's recording
+(:mod:`workcycle.sim.rerun_helpers`, :mod:`workcycle.sim.palette`).
 
 **Timelines.**
 
@@ -37,8 +38,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from workcycle.optimizer.scenario import Scenario
-from workcycle.sim.rerun_helpers import (BLUE, GREEN, GREY, JOINT_COLORS, PURPLE, RED, duration_column, lighter,
-                                         log_series, rrd_file)
+from workcycle.sim.palette import BLUE, GREEN, GREY, JOINT_COLORS, PURPLE, RED, lighter
+from workcycle.sim.rerun_helpers import duration_column, log_series, rrd_file
 from workcycle.sim.rerun_helpers import time_series_view as ts
 
 __all__ = ["write_front_recording"]
@@ -75,7 +76,8 @@ def _front_markdown(sc: Scenario, front, rows, slopes, t_fast) -> str:
     lines = [f"# {sc.name}: cost-time front", "",
              (f"{len(front)} front point(s), {sum(p.passed for p in front)} passed the MuJoCo replay. "
               f"Shortest cycle the velocity limits allow: {t_fast:.4f} s."), "",
-             "| # | cap [s] | t_k [s] | f [N²·m²·s] | peak \\|M\\| [N·m] | RMS [N·m] | df/dt_k [N²·m²] | validation |",
+             ("| # | cap [s] | t_k [s] | f [N²·m²·s] | peak \\|M\\| [N·m] | RMS [N·m] | df/dt_k [N²·m²] "
+              "| validation |"),
              "|---|---|---|---|---|---|---|---|"]
     for p in front:
         slope = "–" if p.index == 0 else f"{slopes[p.index - 1]['df_dt']:.1f}"

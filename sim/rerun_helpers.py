@@ -3,7 +3,8 @@
 Both recordings, the run's (:mod:`workcycle.sim.recording`) and the cost-time front's
 (:mod:`workcycle.sim.recording_front`), are written with these helpers: one application id, one
 way to put seconds on a duration timeline, one way to log a whole scalar series with its style,
-one time-series view and one ``.rrd`` writer that leaves the file whole or not at all.
+one time-series view and one ``.rrd`` writer that leaves the file whole or not at all. Their
+colours are :mod:`workcycle.sim.palette`'s.
 """
 
 from __future__ import annotations
@@ -16,21 +17,10 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-__all__ = ["APPLICATION_ID", "BLUE", "GREEN", "GREY", "JOINT_COLORS", "LIGHTEN", "ORANGE", "PURPLE", "RED",
-           "duration_column", "lighter", "log_series", "rrd_file", "time_nanos",
-           "time_series_view"]
+__all__ = ["APPLICATION_ID", "duration_column", "log_series", "rrd_file", "time_nanos", "time_series_view"]
 
 #: The Rerun application id of every workcycle recording.
 APPLICATION_ID = "workcycle"
-
-#: Default share of the way from a colour to white taken by :func:`lighter` (0: unchanged, 1: white).
-LIGHTEN = 0.55
-
-#: The recordings' palette (RGB, 0-255): matplotlib's default colour cycle, as in the PNG figures.
-BLUE, ORANGE, GREEN, RED, PURPLE, GREY = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
-                                          (148, 103, 189), (127, 127, 127))
-#: One colour per joint, joint 1 first.
-JOINT_COLORS = (BLUE, ORANGE, GREEN)
 
 
 def time_nanos(t) -> np.ndarray:
@@ -53,18 +43,6 @@ def duration_column(timeline: str, t) -> rr.TimeColumn:
       t: (n,) times [s], stored to the nearest nanosecond (:func:`time_nanos`).
     """
     return rr.TimeColumn(timeline, duration=time_nanos(t).astype("timedelta64[ns]"))
-
-
-def lighter(color: Sequence[int], k: float = LIGHTEN) -> tuple[int, ...]:
-    """The colour ``k`` of the way to white.
-
-    Args:
-      color: an RGB colour, components 0-255.
-      k: the share of the way to white, 0 to 1.
-    Returns:
-      The RGB colour, components rounded to integers.
-    """
-    return tuple(round(float(v + (255 - v) * k)) for v in color)
 
 
 def log_series(rec: rr.RecordingStream, entity: str, indexes: Sequence[rr.TimeColumn], values,

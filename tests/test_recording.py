@@ -116,9 +116,11 @@ def test_expected_entities_exist(run):
 def test_series_equal_the_replay(run):
     _, replay, *_, rec = run
     expected_ns = time_nanos(replay.time)
-    for entity, array, col in (("/joints/q/simulated/j2", replay.q_sim, 1), ("/torque/j3/applied", replay.tau_applied, 2),
+    for entity, array, col in (("/joints/q/simulated/j2", replay.q_sim, 1),
+                               ("/torque/j3/applied", replay.tau_applied, 2),
                                ("/joints/qd/planned/j1", replay.qd_plan, 0), ("/torque/j2/analytic", replay.tau_ff, 1),
-                               ("/torque/j1/commanded", replay.tau_cmd, 0), ("/torque/j3/required", replay.tau_required, 2)):
+                               ("/torque/j1/commanded", replay.tau_cmd, 0),
+                               ("/torque/j3/required", replay.tau_required, 2)):
         t, v = _scalars(rec, entity)
         np.testing.assert_array_equal(t, expected_ns, err_msg=entity)
         assert np.max(np.abs(t * 1e-9 - replay.time)) <= TIME_RESOLUTION, entity

@@ -119,7 +119,8 @@ def test_scatter_in_the_unit_box(rec):
 def test_table(rec):
     (batch,) = rec["/front/table"]["static"][-1:]
     (text,) = batch.column("TextDocument:text")[0].as_py()
-    front_rows = [line for line in text.split("## Sweep")[0].splitlines() if line.startswith("| ") and line[2].isdigit()]
+    front_rows = [line for line in text.split("## Sweep")[0].splitlines()
+                  if line.startswith("| ") and line[2].isdigit()]
     assert len(front_rows) == 3
     assert "FAILED: required torque \\|M3\\| 30.1" in front_rows[1]
     assert front_rows[0].split("|")[7].strip() == "–" and front_rows[1].split("|")[7].strip() == "-2222.2"

@@ -1,4 +1,4 @@
-"""The building blocks shared by the Rerun recordings."""
+"""The building blocks shared by the Rerun recordings, and their palette."""
 
 import numpy as np
 import pyarrow as pa
@@ -8,8 +8,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from workcycle.sim.rerun_helpers import (APPLICATION_ID, duration_column, lighter, log_series, rrd_file,
-                                         time_nanos, time_series_view)
+from workcycle.sim import rerun_helpers
+from workcycle.sim.palette import BLUE, LIGHTEN, lighter
+from workcycle.sim.rerun_helpers import APPLICATION_ID, duration_column, log_series, rrd_file, time_nanos
 
 
 def test_time_nanos_rounds_to_the_nearest():
@@ -23,7 +24,7 @@ def test_time_nanos_rounds_to_the_nearest():
 def test_lighter():
     assert lighter((0, 0, 0), 0.0) == (0, 0, 0)
     assert lighter((10, 20, 30), 1.0) == (255, 255, 255)
-    assert lighter((31, 119, 180)) == (154, 194, 221)  # the default share, 0.55
+    assert LIGHTEN == 0.55 and lighter(BLUE) == (154, 194, 221)  # 31 + 224·0.55 = 154.2, ...
     assert lighter((0, 100, 255), 0.5) == (128, 178, 255)
 
 
@@ -37,7 +38,7 @@ def test_log_series_needs_one_style(tmp_path):
 
 def test_rrd_file_round_trip(tmp_path):
     path = tmp_path / "r.rrd"
-    blueprint = rrb.Blueprint(time_series_view("a", "A"))
+    blueprint = rrb.Blueprint(rerun_helpers.time_series_view("a", "A"))
     with rrd_file(path, blueprint, "round trip", recording_id="helpers") as rec:
         log_series(rec, "a/line", [duration_column("time", [0.0, 0.003, 0.5])], [1.0, 2.0, 3.0], "line",
                    (1, 2, 3), width=1.5)
