@@ -7,9 +7,10 @@ The sweep and the front are :mod:`workcycle.sim.pareto`'s; this job replays ever
 * ``scenario.toml``: the fully resolved scenario.
 * ``front.json``: the front (each point: cap, x, f, cycle_time, peak_torque, feasible, validation
   verdict, reasons and report), the sweep, the slopes df/dt_k, seed, budgets, timings, versions.
-* ``recording.rrd``: the front in Rerun, with a default blueprint.
+* ``recording.rrd``: the front in Rerun, with a default blueprint
+  (:mod:`workcycle.sim.recording_front`).
 * ``front.png`` (with ``plots=True``, needs matplotlib): f against t_k with the verdicts, and the
-  slope df/dt_k between neighbouring points.
+  slope df/dt_k between neighbouring points (:func:`workcycle.sim.plots.write_front_plot`).
 
 Units: caps and cycle times [s]; f [N²·m²·s]; df/dt_k [N²·m²]; torques [N·m].
 """
@@ -28,9 +29,9 @@ from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.scenario import Scenario, to_toml
 from workcycle.sim.jsonio import dumps
 from workcycle.sim.pareto import (F_RESOLUTION, HIGH_MARGIN, LOW_MARGIN, POINT_EVALUATIONS, POINTS,
-                                  T_RESOLUTION, Found, SweepCap, at_cap, shortest_cycle, slopes, sweep,
-                                  write_plot, write_recording)
-from workcycle.sim.plots import require_matplotlib
+                                  T_RESOLUTION, Found, SweepCap, at_cap, shortest_cycle, slopes, sweep)
+from workcycle.sim.plots import require_matplotlib, write_front_plot
+from workcycle.sim.recording_front import write_front_recording
 from workcycle.sim.replay import validate
 from workcycle.sim.rundir import RunFolder, run_stem, versions
 
@@ -136,12 +137,12 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
         caps = [r.cap for r in rows]
         (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
         t0 = time.perf_counter()
-        write_recording(tmp / FILES["recording"], sc, front, rows, t_fast)
+        write_front_recording(tmp / FILES["recording"], sc, front, rows, slopes(front), t_fast)
         t_record = time.perf_counter() - t0
         t_plots = 0.0
         if plots:
             t0 = time.perf_counter()
-            write_plot(tmp / FILES["plot"], sc, front, rows, t_fast)
+            write_front_plot(tmp / FILES["plot"], sc, front, rows, slopes(front), t_fast)
             t_plots = time.perf_counter() - t0
         passed = bool(front) and all(p.passed for p in front)
         doc = {

@@ -222,7 +222,7 @@ def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, w
         raise KeyboardInterrupt if where == "recording" else OSError("disk full")
 
     if where == "recording":
-        monkeypatch.setattr(pareto_job, "write_recording", boom)
+        monkeypatch.setattr(pareto_job, "write_front_recording", boom)
     else:
         monkeypatch.setattr(pareto_job, "versions", boom)
     with pytest.raises((KeyboardInterrupt, OSError)):

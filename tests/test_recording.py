@@ -9,8 +9,9 @@ from rerun.chunk import RrdReader
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
-from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, time_nanos, write_recording
+from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, write_recording
 from workcycle.sim.replay import validate
+from workcycle.sim.rerun_helpers import APPLICATION_ID, time_nanos
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
 # v3 = 0.60907 would exceed joint 3's limit by 0.4 mN·m), and one that overloads joint 3.
@@ -101,7 +102,7 @@ def test_stores(run):
     *_, path, _ = run
     reader = RrdReader(path)
     (recording,) = reader.recordings()
-    assert recording.application_id == "workcycle"
+    assert recording.application_id == APPLICATION_ID == "workcycle"
     assert recording.recording_id == RECORDING_ID
     assert len(reader.blueprints()) == 1, "the default blueprint must ship in the file"
 
@@ -115,9 +116,11 @@ def test_expected_entities_exist(run):
 def test_series_equal_the_replay(run):
     _, replay, *_, rec = run
     expected_ns = time_nanos(replay.time)
-    for entity, array, col in (("/joints/q/simulated/j2", replay.q_sim, 1), ("/torque/j3/applied", replay.tau_applied, 2),
+    for entity, array, col in (("/joints/q/simulated/j2", replay.q_sim, 1),
+                               ("/torque/j3/applied", replay.tau_applied, 2),
                                ("/joints/qd/planned/j1", replay.qd_plan, 0), ("/torque/j2/analytic", replay.tau_ff, 1),
-                               ("/torque/j1/commanded", replay.tau_cmd, 0), ("/torque/j3/required", replay.tau_required, 2)):
+                               ("/torque/j1/commanded", replay.tau_cmd, 0),
+                               ("/torque/j3/required", replay.tau_required, 2)):
         t, v = _scalars(rec, entity)
         np.testing.assert_array_equal(t, expected_ns, err_msg=entity)
         assert np.max(np.abs(t * 1e-9 - replay.time)) <= TIME_RESOLUTION, entity
