@@ -18,26 +18,30 @@ The chain (spec §1): bodies ``link1`` (child of the world, at the origin), ``li
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
+import itertools
 import math
 from pathlib import Path
 
 import mujoco
 import numpy as np
-
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.params import ArmParams
 
 __all__ = [
+    "ACTUATORS",
     "ARM_XML",
     "JOINTS",
     "LINKS",
-    "ACTUATORS",
     "Plant",
-    "params_from_model",
-    "params_from_mjcf",
-    "torque_limits_from_model",
     "build_model",
     "mujoco_inverse",
+    "params_from_mjcf",
+    "params_from_model",
+    "torque_limits_from_model",
+    "without_contacts",
 ]
 
 #: The MJCF of the paper's arm.
@@ -65,7 +69,7 @@ def _named(model: mujoco.MjModel, kind: str, name: str):
     try:
         return getattr(model, kind)(name)
     except KeyError:
-        raise ValueError(f"{kind} {name!r}: missing from the model") from None
+        raise InputError(f"{kind} {name!r}", "missing from the model") from None
 
 
 def _quat_is_identity(q) -> bool:
@@ -77,7 +81,7 @@ def _on_axis(where: str, pos, what: str) -> float:
     """The z of a point that must lie on the link's z axis."""
     pos = np.asarray(pos, dtype=float)
     if abs(pos[0]) > _ROUNDOFF or abs(pos[1]) > _ROUNDOFF:
-        raise ValueError(f"{where}: {what} must lie on the link's z axis, got {_fmt(pos)} m")
+        raise InputError(where, f"{what} must lie on the link's z axis, got {_fmt(pos)} m")
     return float(pos[2])
 
 
@@ -93,8 +97,8 @@ def _inertia_diagonal(where: str, inertia, iquat) -> tuple[float, float, float]:
     off = full - np.diag(np.diag(full))
     scale = max(float(np.max(inertia)), 1.0)
     if np.max(np.abs(off)) > _ROUNDOFF * scale:
-        raise ValueError(
-            f"{where}: inertia tensor must be diagonal in the link frame (z along the link, y along "
+        raise InputError(
+            where, f"inertia tensor must be diagonal in the link frame (z along the link, y along "
             f"the joint axis); its principal axes are rotated by quaternion {_fmt(iquat)}")
     return tuple(float(a) for a in np.diag(full))
 
@@ -110,43 +114,43 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
       ValueError: a one-line message naming the element and what is wrong with it.
     """
     if model.njnt != 3 or model.nq != 3 or model.nv != 3:
-        raise ValueError(f"model: expected 3 hinge joints, got {model.njnt} joints with "
+        raise InputError("model", f"expected 3 hinge joints, got {model.njnt} joints with "
                          f"{model.nv} degrees of freedom")
     expected_bodies = ("world",) + LINKS + (PAYLOAD,)
     if model.nbody != len(expected_bodies):
         names = [model.body(i).name for i in range(model.nbody)]
         extra = [n for n in names if n not in expected_bodies]
         what = f"extra body {extra[0]!r}" if extra else f"{model.nbody} bodies"
-        raise ValueError(f"model: expected the bodies {', '.join(expected_bodies[1:])} only, got {what}")
+        raise InputError("model", f"expected the bodies {', '.join(expected_bodies[1:])} only, got {what}")
 
     bodies = [_named(model, "body", name) for name in LINKS + (PAYLOAD,)]
     parents = (0,) + tuple(b.id for b in bodies[:3])
     for body, parent in zip(bodies, parents):
         if int(body.parentid[0]) != parent:
             want = model.body(parent).name
-            raise ValueError(f"body {body.name!r}: must be a child of {want!r}, "
+            raise InputError(f"body {body.name!r}", f"must be a child of {want!r}, "
                              f"got {model.body(int(body.parentid[0])).name!r}")
         if not _quat_is_identity(body.quat):
-            raise ValueError(f"body {body.name!r}: must not be rotated relative to its parent, "
+            raise InputError(f"body {body.name!r}", f"must not be rotated relative to its parent, "
                              f"got quaternion {_fmt(body.quat)}")
         if float(model.body_gravcomp[body.id]) != 0.0:
-            raise ValueError(f"body {body.name!r}: gravity compensation must be 0")
+            raise InputError(f"body {body.name!r}", "gravity compensation must be 0")
 
     # Joint i sits at the origin of link i, about the axis of the convention.
     for i, (name, body, axis) in enumerate(zip(JOINTS, bodies, _AXES)):
         j = _named(model, "joint", name)
         where = f"joint {name!r}"
         if int(j.type[0]) != mujoco.mjtJoint.mjJNT_HINGE:
-            raise ValueError(f"{where}: must be a hinge, got {mujoco.mjtJoint(int(j.type[0])).name}")
+            raise InputError(where, f"must be a hinge, got {mujoco.mjtJoint(int(j.type[0])).name}")
         if int(j.bodyid[0]) != body.id:
-            raise ValueError(f"{where}: must belong to body {body.name!r}, "
+            raise InputError(where, f"must belong to body {body.name!r}, "
                              f"got {model.body(int(j.bodyid[0])).name!r}")
         if np.max(np.abs(j.pos)) > _ROUNDOFF:
-            raise ValueError(f"{where}: must sit at the origin of {body.name!r}, got {_fmt(j.pos)} m")
+            raise InputError(where, f"must sit at the origin of {body.name!r}, got {_fmt(j.pos)} m")
         if np.max(np.abs(j.axis - np.array(axis))) > _ROUNDOFF:
-            raise ValueError(f"{where}: axis must be {_fmt(axis)} in {body.name!r}, got {_fmt(j.axis)}")
+            raise InputError(where, f"axis must be {_fmt(axis)} in {body.name!r}, got {_fmt(j.axis)}")
         if bool(j.limited[0]):
-            raise ValueError(f"{where}: must not be limited (the analytic model has no joint limits)")
+            raise InputError(where, "must not be limited (the analytic model has no joint limits)")
         dof = int(j.dofadr[0])
         for attr, value in (("damping", model.dof_damping[dof]),
                             ("damping polynomial", np.max(np.abs(model.dof_dampingpoly[dof]))),
@@ -155,18 +159,18 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
                             ("stiffness", model.jnt_stiffness[j.id]),
                             ("stiffness polynomial", np.max(np.abs(model.jnt_stiffnesspoly[j.id])))):
             if float(value) != 0.0:
-                raise ValueError(f"{where}: {attr} must be 0 (the analytic model has none), got {float(value):g}")
+                raise InputError(where, f"{attr} must be 0 (the analytic model has none), got {float(value):g}")
     if int(bodies[3].jntnum[0]) != 0:
-        raise ValueError(f"body {PAYLOAD!r}: must be fixed to link3 (no joint)")
+        raise InputError(f"body {PAYLOAD!r}", "must be fixed to link3 (no joint)")
 
     # Lengths: each link's distal body sits on its axis.
     if np.max(np.abs(bodies[0].pos)) > _ROUNDOFF:
-        raise ValueError(f"body 'link1': must sit at the world origin, got {_fmt(bodies[0].pos)} m")
+        raise InputError("body 'link1'", f"must sit at the world origin, got {_fmt(bodies[0].pos)} m")
     lengths = []
-    for link, child in zip(bodies[:3], bodies[1:]):
+    for link, child in itertools.pairwise(bodies):
         length = _on_axis(f"body {child.name!r}", child.pos, "its origin")
         if not length > 0:
-            raise ValueError(f"body {child.name!r}: must sit at a positive distance along "
+            raise InputError(f"body {child.name!r}", f"must sit at a positive distance along "
                              f"{link.name!r}'s z axis, got {length:g} m")
         lengths.append(length)
 
@@ -175,33 +179,33 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
         where = f"body {body.name!r}"
         c = _on_axis(where, body.ipos, "the centre of mass")
         if not 0.0 <= c <= length:
-            raise ValueError(f"{where}: centre of mass must lie on the link, in [0, {length:g}] m, got {c:g} m")
+            raise InputError(where, f"centre of mass must lie on the link, in [0, {length:g}] m, got {c:g} m")
         masses.append(float(body.mass[0]))
         com.append(c)
         inertia.append(_inertia_diagonal(where, body.inertia, body.iquat))
 
     payload = bodies[3]
     if np.max(np.abs(payload.ipos)) > _ROUNDOFF or np.max(np.abs(payload.inertia)) > _ROUNDOFF:
-        raise ValueError(f"body {PAYLOAD!r}: must be a point mass at its origin (zero inertia), got "
+        raise InputError(f"body {PAYLOAD!r}", f"must be a point mass at its origin (zero inertia), got "
                          f"centre {_fmt(payload.ipos)} m and inertia {_fmt(payload.inertia)} kg·m²")
     site = _named(model, "site", EE_SITE)
     if int(site.bodyid[0]) != payload.id or np.max(np.abs(site.pos)) > _ROUNDOFF:
-        raise ValueError(f"site {EE_SITE!r}: must sit at the origin of body {PAYLOAD!r}")
+        raise InputError(f"site {EE_SITE!r}", f"must sit at the origin of body {PAYLOAD!r}")
 
     gravity = np.asarray(model.opt.gravity, dtype=float)
     if abs(gravity[0]) > _ROUNDOFF or abs(gravity[1]) > _ROUNDOFF or gravity[2] > 0:
-        raise ValueError(f"option: gravity must point along -z, got {_fmt(gravity)} m/s²")
+        raise InputError("option", f"gravity must point along -z, got {_fmt(gravity)} m/s²")
     if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY:
-        raise ValueError("option: gravity must not be disabled")
+        raise InputError("option", "gravity must not be disabled")
     if model.opt.density != 0 or model.opt.viscosity != 0:
-        raise ValueError("option: fluid forces (density, viscosity) must be 0")
+        raise InputError("option", "fluid forces (density, viscosity) must be 0")
 
     torque_limits_from_model(model)  # the actuators must have the expected shape too
     try:
         return ArmParams(lengths=lengths, masses=masses, com=com, inertia=inertia,
                          payload=float(payload.mass[0]), gravity=float(-gravity[2]))
     except ValueError as e:
-        raise ValueError(f"model: {e}") from None
+        raise InputError("model", str(e)) from None
 
 
 def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
@@ -214,14 +218,14 @@ def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
         motor, or has no symmetric force range (or a control range that differs from it).
     """
     if model.nu != 3:
-        raise ValueError(f"model: expected 3 actuators m1, m2, m3, got {model.nu}")
+        raise InputError("model", f"expected 3 actuators m1, m2, m3, got {model.nu}")
     limits = np.empty(3)
     for i, (name, joint) in enumerate(zip(ACTUATORS, JOINTS)):
         a = _named(model, "actuator", name)
         where = f"actuator {name!r}"
         jid = _named(model, "joint", joint).id
         if int(a.trntype[0]) != mujoco.mjtTrn.mjTRN_JOINT or int(a.trnid[0]) != jid:
-            raise ValueError(f"{where}: must drive joint {joint!r}")
+            raise InputError(where, f"must drive joint {joint!r}")
         plain = (int(a.dyntype[0]) == mujoco.mjtDyn.mjDYN_NONE
                  and int(a.gaintype[0]) == mujoco.mjtGain.mjGAIN_FIXED
                  and int(a.biastype[0]) == mujoco.mjtBias.mjBIAS_NONE
@@ -230,13 +234,13 @@ def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
                  and float(model.actuator_armature[a.id]) == 0.0
                  and float(model.actuator_damping[a.id]) == 0.0)
         if not plain:
-            raise ValueError(f"{where}: must be a <motor> with gear 1 (torque equals control)")
+            raise InputError(where, "must be a <motor> with gear 1 (torque equals control)")
         lo, hi = (float(v) for v in a.forcerange)
         if not (bool(a.forcelimited[0]) and hi > 0 and lo == -hi):
-            raise ValueError(f"{where}: needs a symmetric forcerange, the torque limit of {joint!r}; "
-                             f"got {'[%g, %g]' % (lo, hi) if a.forcelimited[0] else 'none'}")
+            raise InputError(where, f"needs a symmetric forcerange, the torque limit of {joint!r}; "
+                             f"got {f'[{lo:g}, {hi:g}]' if a.forcelimited[0] else 'none'}")
         if bool(a.ctrllimited[0]) and tuple(float(v) for v in a.ctrlrange) != (lo, hi):
-            raise ValueError(f"{where}: ctrlrange {_fmt(a.ctrlrange)} must equal forcerange {_fmt(a.forcerange)}")
+            raise InputError(where, f"ctrlrange {_fmt(a.ctrlrange)} must equal forcerange {_fmt(a.forcerange)}")
         limits[i] = hi
     return limits
 
@@ -248,11 +252,11 @@ def _one_line(message: str) -> str:
 def _compile_file(path: str | Path) -> mujoco.MjModel:
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"no such file {str(p)!r}")
+        raise InputError("path", f"no such file {str(p)!r}")
     try:
         return mujoco.MjModel.from_xml_path(str(p))
     except ValueError as e:
-        raise ValueError(f"{p.name}: not a valid MuJoCo model: {_one_line(e)}") from None
+        raise InputError(f"{p.name}", f"not a valid MuJoCo model: {_one_line(e)}") from None
 
 
 def params_from_mjcf(path: str | Path) -> ArmParams:
@@ -278,7 +282,7 @@ def arm_from_mjcf(path: str | Path) -> tuple[ArmParams, np.ndarray]:
 def _vec3(name: str, value, lo: float = 0.0) -> np.ndarray:
     a = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
     if not np.all(np.isfinite(a)) or np.any(a < lo):
-        raise ValueError(f"{name}: expected finite values >= {lo:g}, got {_fmt(a)}")
+        raise InputError(name, f"expected finite values >= {lo:g}, got {_fmt(a)}")
     return a
 
 
@@ -309,6 +313,11 @@ class Plant:
         """True when the plant has none of the effects the analytic model leaves out."""
         return not any(self.damping + self.frictionloss + self.armature)
 
+    def to_dict(self) -> dict:
+        """The plant as JSON: payload [kg], damping, frictionloss and armature (3 each)."""
+        return {"payload": self.arm.payload, "damping": list(self.damping),
+                "frictionloss": list(self.frictionloss), "armature": list(self.armature)}
+
     def build(self, torque_limit, timestep: float, **kwargs) -> mujoco.MjModel:
         """The MuJoCo model of this plant (see :func:`build_model`)."""
         return build_model(self.arm, torque_limit, timestep, damping=self.damping,
@@ -338,6 +347,10 @@ def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float
                 mjcf: str | Path | None = None) -> mujoco.MjModel:
     """Compile the MuJoCo model of an arm, every parameter applied with MjSpec.
 
+    The MJCF is parsed and checked once per file content (:func:`_base_spec`), and each set of
+    parameters compiled once (:func:`_compiled`); every call returns a copy of its own, which
+    the caller may change.
+
     Args:
       arm: lengths, masses, centres of mass, inertia diagonals, payload and gravity.
       torque_limit: (3,) M_max per joint [N·m]; each motor's control and force range.
@@ -348,32 +361,60 @@ def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float
       integrator: "rk4" (default, see sim/replay.py), "euler", "implicit" or "implicitfast".
       mjcf: the MJCF to start from (it must have the chain's shape); None is assets/arm.xml.
     Raises:
-      ValueError: bad arguments, or MuJoCo refuses the parameters (for example an inertia that
+      InputError: bad arguments, or MuJoCo refuses the parameters (for example an inertia that
         violates the triangle inequality); one line.
     """
     limits = _vec3("torque_limit", torque_limit)
     if np.any(limits <= 0):
-        raise ValueError(f"torque_limit: expected positive values, got {_fmt(limits)}")
+        raise InputError("torque_limit", f"expected positive values, got {_fmt(limits)}")
     if not (math.isfinite(timestep) and timestep > 0):
-        raise ValueError(f"timestep: expected a positive number of seconds, got {timestep!r}")
+        raise InputError("timestep", f"expected a positive number of seconds, got {timestep!r}")
     if integrator not in _INTEGRATORS:
-        raise ValueError(f"integrator: expected one of {', '.join(_INTEGRATORS)}, got {integrator!r}")
-    damping, frictionloss, armature = (_vec3(n, v) for n, v in (
+        raise InputError("integrator", f"expected one of {', '.join(_INTEGRATORS)}, got {integrator!r}")
+    effects = tuple(tuple(float(a) for a in _vec3(n, v)) for n, v in (
         ("damping", damping), ("frictionloss", frictionloss), ("armature", armature)))
-
     source = ARM_XML if mjcf is None else Path(mjcf)
     try:
-        spec = mujoco.MjSpec.from_file(str(source))
+        content = source.read_bytes()
+    except OSError:
+        content = None  # MjSpec.from_file below reports it
+    # repr keeps every float exactly (and -0.0 apart from 0.0), so equal keys give equal models.
+    key = repr((dataclasses.astuple(arm), tuple(float(a) for a in limits), float(timestep), integrator, effects))
+    return copy.copy(_compiled(key, str(source), content, arm, tuple(float(a) for a in limits), float(timestep),
+                               integrator, effects))
+
+
+#: Compiled models kept, and MJCF files kept parsed (each a few tens of kB).
+_MODEL_CACHE = 64
+_SPEC_CACHE = 8
+
+
+@functools.lru_cache(maxsize=_SPEC_CACHE)
+def _base_spec(source: str, content: bytes | None) -> tuple[mujoco.MjSpec, ArmParams]:
+    """The parsed MJCF and the arm it describes; content (the file's bytes) is only the cache key,
+    so that an edited file is read again. Never edit the spec returned: copy it."""
+    name = Path(source).name
+    try:
+        spec = mujoco.MjSpec.from_file(source)
     except ValueError as e:
-        raise ValueError(f"{source.name}: not a valid MuJoCo model: {_one_line(e)}") from None
-    # The starting model must already be this chain: then every field set below exists.
+        raise InputError(name, f"not a valid MuJoCo model: {_one_line(e)}") from None
+    # The starting model must already be this chain: then every field set in _compiled exists.
     try:
         template = spec.compile()
     except ValueError as e:
-        raise ValueError(f"{source.name}: MuJoCo cannot compile it: {_one_line(e)}") from None
-    old = params_from_model(template)
+        raise InputError(name, f"MuJoCo cannot compile it: {_one_line(e)}") from None
+    return spec, params_from_model(template)
 
-    spec.option.timestep = float(timestep)
+
+@functools.lru_cache(maxsize=_MODEL_CACHE)
+def _compiled(key: str, source: str, content: bytes | None, arm: ArmParams, limit: tuple, timestep: float,
+              integrator: str, effects: tuple) -> mujoco.MjModel:
+    """The model of build_model's checked arguments (key: their exact repr). Never mutate the
+    model returned: build_model hands out copies."""
+    base, old = _base_spec(source, content)
+    spec = base.copy()
+    damping, frictionloss, armature = effects
+    spec.option.timestep = timestep
     spec.option.integrator = _INTEGRATORS[integrator]
     spec.option.gravity = [0.0, 0.0, -arm.gravity]
     links = [spec.body(name) for name in LINKS]
@@ -399,17 +440,17 @@ def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float
         j.armature = armature[i]
     for i, name in enumerate(ACTUATORS):
         a = spec.actuator(name)
-        a.ctrlrange = [-limits[i], limits[i]]
-        a.forcerange = [-limits[i], limits[i]]
+        a.ctrlrange = [-limit[i], limit[i]]
+        a.forcerange = [-limit[i], limit[i]]
     try:
         return spec.compile()
     except ValueError as e:
-        raise ValueError(f"build_model: MuJoCo refuses the arm: {_one_line(e)}") from None
+        raise InputError("build_model", f"MuJoCo refuses the arm: {_one_line(e)}") from None
 
 
-def _without_contacts(model: mujoco.MjModel) -> mujoco.MjModel:
-    import copy
-
+def without_contacts(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of model with contacts disabled (``mjDSBL_CONTACT``), for the dynamics of free
+    motion at states that may go through the floor; model itself is left as it is."""
     m = copy.copy(model)
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     return m
@@ -431,7 +472,7 @@ def mujoco_inverse(model: mujoco.MjModel, q, qd, qdd, *, contacts: bool = False)
       (n, 3) joint torques [N·m].
     """
     q, qd, qdd = (np.asarray(a, dtype=float).reshape(-1, 3) for a in (q, qd, qdd))
-    m = model if contacts else _without_contacts(model)
+    m = model if contacts else without_contacts(model)
     d = mujoco.MjData(m)
     out = np.empty_like(q)
     qpos, qvel, qacc, tau = d.qpos, d.qvel, d.qacc, d.qfrc_inverse

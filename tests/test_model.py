@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.params import PAPER_ARM, ArmParams
 from workcycle.sim.model import (
@@ -189,14 +190,64 @@ def _edited(tmp_path: Path, old: str, new: str) -> Path:
 )
 def test_bad_mjcf_is_rejected_with_an_exact_message(tmp_path, old, new, message):
     path = _edited(tmp_path, old, new)
-    with pytest.raises(ValueError) as err:
+    with pytest.raises(InputError) as err:
         params_from_mjcf(path)
     assert str(err.value) == message
+    # The field is the MJCF element the message names, the reason the rest.
+    assert message == f"{err.value.field}: {err.value.reason}"
+    assert err.value.field == message.split(": ")[0]
+
+
+def test_build_model_names_the_bad_argument_and_the_bad_element(tmp_path):
+    with pytest.raises(InputError) as err:
+        build_model(PAPER_ARM, timestep=0.0)
+    assert (err.value.field, str(err.value)) == ("timestep", "timestep: expected a positive number of seconds, got 0.0")
+    with pytest.raises(InputError) as err:
+        build_model(PAPER_ARM, damping=(0.0, -1.0, 0.0))
+    assert (err.value.field, str(err.value)) == ("damping", "damping: expected finite values >= 0, got (0, -1, 0)")
+    path = _edited(tmp_path, '<motor name="m2" joint="j2" gear="1" ctrlrange="-50 50" forcerange="-50 50"/>',
+                   '<motor name="m2" joint="j3" gear="1" ctrlrange="-50 50" forcerange="-50 50"/>')
+    with pytest.raises(InputError) as err:
+        build_model(PAPER_ARM, mjcf=path)
+    assert (err.value.field, err.value.reason) == ("actuator 'm2'", "must drive joint 'j2'")
+
+
+def _model_bytes(m: mujoco.MjModel) -> bytes:
+    buf = np.zeros(mujoco.mj_sizeModel(m), dtype=np.uint8)
+    mujoco.mj_saveModel(m, None, buf)
+    return buf.tobytes()
+
+
+def test_build_model_hands_out_copies_that_a_caller_may_change(tmp_path):
+    """Models are compiled once per set of parameters; changing one never shows in the next."""
+    first = build_model(PAPER_ARM, damping=0.1)
+    pristine = _model_bytes(first)
+    first.body_mass[1] = 99.0
+    first.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    again = build_model(PAPER_ARM, damping=0.1)
+    assert again is not first
+    assert _model_bytes(again) == pristine
+    # A cached model is the one MuJoCo compiles from the XML with the same parameters set.
+    spec = mujoco.MjSpec.from_file(str(ARM_XML))
+    for name in ("j1", "j2", "j3"):
+        spec.joint(name).damping = [0.1, 0.0, 0.0]
+    direct = spec.compile()
+    np.testing.assert_array_equal(again.dof_damping, direct.dof_damping)
+    np.testing.assert_array_equal(again.body_mass, direct.body_mass)
+    # An edited MJCF is read again, not served from the cache.
+    path = _edited(tmp_path, '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
+                   '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>')
+    build_model(PAPER_ARM, mjcf=path)
+    path.write_text(path.read_text(encoding="utf-8").replace('<joint name="j2" axis="0 1 0"/>',
+                                                             '<joint name="j2" axis="1 0 0"/>'), encoding="utf-8")
+    with pytest.raises(InputError, match=re.escape("joint 'j2': axis must be (0, 1, 0) in 'link2', got (1, 0, 0)")):
+        build_model(PAPER_ARM, mjcf=path)
 
 
 def test_unreadable_mjcf_is_rejected_on_one_line(tmp_path):
-    with pytest.raises(ValueError, match=r"^no such file '.*nothere\.xml'$"):
+    with pytest.raises(InputError, match=r"^path: no such file '.*nothere\.xml'$") as err:
         params_from_mjcf(tmp_path / "nothere.xml")
+    assert err.value.field == "path"
     p = tmp_path / "broken.xml"
     p.write_text("<mujoco><worldbody><body></worldbody></mujoco>", encoding="utf-8")
     with pytest.raises(ValueError) as err:
