@@ -22,7 +22,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from workcycle.optimizer.scenario import load  # noqa: E402
 from workcycle.optimizer.search import optimize  # noqa: E402
-from workcycle.sim.replay import validate  # noqa: E402
+from workcycle.sim.checks import validate  # noqa: E402
 
 
 def main() -> None:

@@ -18,11 +18,10 @@ import time
 
 import mujoco
 import numpy as np
-
+from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.profile import timing
 from workcycle.optimizer.scenario import load
 from workcycle.sim.model import build_model
-from workcycle.optimizer.paper import PAPER_X
 from workcycle.sim.replay import replay
 
 BUDGET_S = 0.2  # one replay of an 8 s cycle at 1 ms (issue 4)

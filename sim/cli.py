@@ -328,7 +328,8 @@ def read_result_x(path: str, dim: int = 6) -> np.ndarray:
 
 
 def cmd_regress(args) -> int:
-    from workcycle.sim.regress import default_x, format_regression, regress
+    from workcycle.sim.regress import default_x, regress
+    from workcycle.sim.validation_text import format_regression
 
     sc = load_scenario(args.scenario)
     x = parse_x(args.x, dim=sc.problem.dim) if args.x is not None else default_x(sc)
@@ -342,8 +343,9 @@ def cmd_regress(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from workcycle.sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
-                            validate)
+    from workcycle.sim.checks import validate
+    from workcycle.sim.robustness import PerturbationRanges, robustness
+    from workcycle.sim.validation_text import format_robustness, format_validation
 
     sc = load_scenario(args.scenario)
     x = (parse_x(args.x, dim=sc.problem.dim) if args.x is not None

@@ -28,7 +28,7 @@ of candidates that no other candidate beats in both t_k and f: sorted by t_k, a 
 only if it is cheaper than every shorter one by more than :data:`F_RESOLUTION` (relative), and
 shorter than every cheaper one by at least :data:`T_RESOLUTION`. Along the front, t_k increases
 and f strictly decreases. Every point on it is replayed in MuJoCo
-(:func:`workcycle.sim.replay.validate`, under its own cap) and its verdict reported.
+(:func:`workcycle.sim.checks.validate`, under its own cap) and its verdict reported.
 
 **Run folder.** ``<out>/<UTC timestamp>-<scenario>-pareto-s<seed>/``, assembled under a temporary
 name and renamed when complete (:mod:`workcycle.sim.pipeline`'s helpers), never overwriting:
@@ -332,7 +332,7 @@ def _found_line(label: str, fd: Found) -> str:
 
 
 def _validate(sc: Scenario, front: list[Found]) -> list[FrontPoint]:
-    from workcycle.sim.replay import validate
+    from workcycle.sim.checks import validate
 
     out = []
     w = float(np.sum(sc.problem.weights))

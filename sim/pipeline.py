@@ -186,7 +186,7 @@ def _publish(tmp: Path, parent: Path, stem: str) -> Path:
 
 
 def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
-    from workcycle.sim.replay import validate
+    from workcycle.sim.checks import validate
 
     if not xs:
         return []
@@ -240,7 +240,7 @@ def _run_in(tmp: Path, out: Path, stem: str, sc: Scenario, seed: int, algorithm:
     chosen = min(passing, key=lambda c: c.f) if passing else None
     paper = None
     if is_paper_problem(sc.problem):
-        from workcycle.sim.replay import validate
+        from workcycle.sim.checks import validate
 
         px = PAPER_X
         pev = sc.problem.evaluate(px, refine="all")

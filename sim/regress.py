@@ -24,25 +24,28 @@ import dataclasses
 
 import mujoco
 import numpy as np
-
-from workcycle.optimizer.dynamics import bias_forces, gravity_torque, inverse_dynamics, mass_matrix
-from workcycle.optimizer.scenario import Scenario
-
-from .model import _without_contacts, build_model
+from workcycle.optimizer.dynamics import (
+    bias_forces,
+    gravity_torque,
+    inverse_dynamics,
+    mass_matrix,
+)
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.paper import PAPER_X
+from workcycle.optimizer.scenario import Scenario
+from workcycle.optimizer.search import slack_map, synchronised_seeds
 
-__all__ = ["default_x", "TORQUE_TOLERANCE", "MASS_TOLERANCE", "Comparison", "RegressionReport",
-           "random_states", "mujoco_terms", "regress"]
+from .model import build_model, without_contacts
+from .replay import plan_times
 
-#: The paper's published optimum x* (eq. 18, spec §7): v [rad/s], t [s].
+__all__ = ["MASS_TOLERANCE", "TORQUE_TOLERANCE", "Comparison", "RegressionReport", "compare_all", "default_x",
+           "mujoco_terms", "random_states", "regress"]
 
 
 def default_x(scenario) -> np.ndarray:
     """The cycle regressed when none is named: the paper's x* where it fits the scenario (6
     numbers, a cycle that ends, settling included, within the replay's horizon), else the
     shortest synchronised motion of the problem (every joint starts at 0, all end together)."""
-    from workcycle.optimizer.search import slack_map, synchronised_seeds
-
     pr = scenario.problem
     if pr.dim == 6:
         tk = pr.timing(PAPER_X[None]).cycle_time[0]
@@ -183,7 +186,7 @@ def mujoco_terms(model: mujoco.MjModel, q, qd, qdd) -> dict[str, np.ndarray]:
       "torque" (n, 3) qfrc_inverse [N·m], "bias" (n, 3) qfrc_bias [N·m], "gravity" (n, 3)
       qfrc_bias at zero velocity [N·m], "mass_matrix" (n, 3, 3) from mj_fullM [kg·m²].
     """
-    m = _without_contacts(model)
+    m = without_contacts(model)
     d = mujoco.MjData(m)
     n = len(q)
     out = {"torque": np.empty((n, 3)), "bias": np.empty((n, 3)), "gravity": np.empty((n, 3)),
@@ -205,7 +208,16 @@ def mujoco_terms(model: mujoco.MjModel, q, qd, qdd) -> dict[str, np.ndarray]:
     return out
 
 
-def _compare_all(arm, model, q, qd, qdd, tol, mass_tol) -> dict[str, Comparison]:
+def compare_all(arm, model, q, qd, qdd, tol, mass_tol) -> dict[str, Comparison]:
+    """Every analytic quantity against MuJoCo's at a batch of states (see :func:`mujoco_terms`).
+
+    Args:
+      arm: the analytic side's ArmParams.  model: the MuJoCo side, a model of the arm.
+      q, qd, qdd: (n, 3) joint angles [rad], velocities [rad/s], accelerations [rad/s²].
+      tol: torque tolerance [N·m].  mass_tol: mass-matrix tolerance [kg·m²].
+    Returns:
+      "torque", "bias", "gravity" and "mass_matrix" -> Comparison.
+    """
     mj = mujoco_terms(model, q, qd, qdd)
     return {
         "torque": _compare("torque", "N·m", inverse_dynamics(q, qd, qdd, arm), mj["torque"], tol),
@@ -226,34 +238,19 @@ def regress(scenario: Scenario, x=PAPER_X, samples: int = 1000, seed: int = 0,
       samples: number of random states (>= 0).  seed: their seed.
       tolerance: largest torque difference accepted [N·m].
       mass_tolerance: largest mass-matrix difference accepted [kg·m²].
+    Raises:
+      InputError: samples is not a whole number >= 0 (field "samples"), or x cannot be
+        replayed (field "x", see :func:`workcycle.sim.replay.plan_times`).
     """
-    from .replay import plan_times
-
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+        raise InputError("samples", f"expected a whole number >= 0, got {samples!r}")
     pr = scenario.problem
     x = np.asarray(x, dtype=float)
     model = build_model(pr.arm, pr.torque_limit, scenario.validation.timestep, mjcf=scenario.mjcf)
     t, _ = plan_times(scenario, x)
     q, qd, qdd = pr.trajectory(x, t)
-    trajectory = _compare_all(pr.arm, model, q, qd, qdd, tolerance, mass_tolerance)
+    trajectory = compare_all(pr.arm, model, q, qd, qdd, tolerance, mass_tolerance)
     rq, rqd, rqdd = random_states(samples, seed)
-    random = _compare_all(pr.arm, model, rq, rqd, rqdd, tolerance, mass_tolerance)
+    random = compare_all(pr.arm, model, rq, rqd, rqdd, tolerance, mass_tolerance)
     return RegressionReport(x=x, seed=seed, samples=samples, tolerance=tolerance,
                             mass_tolerance=mass_tolerance, trajectory=trajectory, random=random)
-
-
-def format_regression(r: RegressionReport) -> str:
-    """The human-readable report of ``workcycle regress``."""
-    lines = [f"analytic model against MuJoCo: x = {', '.join(f'{v:g}' for v in r.x)}; "
-             f"{r.samples} random states, seed {r.seed}"]
-    for label, group in (("trajectory", r.trajectory), ("random states", r.random)):
-        n = next(iter(group.values())).samples
-        lines.append(f"{label} ({n} samples)      max |diff| per joint            max rel. diff per joint")
-        for c in group.values():
-            abs_ = "  ".join(f"{v:9.2e}" for v in c.max_abs)
-            rel = "  ".join(f"{v:9.2e}" for v in c.max_rel)
-            flag = "ok" if c.passed else f"BEYOND {c.tolerance:g}"
-            lines.append(f"  {c.name:<12} [{c.unit:>5}]  {abs_}   {rel}   {flag}")
-    lines.append(f"max_abs_error = {r.max_abs_error:.3e} N·m (tolerance {r.tolerance:g}), "
-                 f"mass matrix {r.max_mass_matrix_error:.3e} kg·m² (tolerance {r.mass_tolerance:g})")
-    lines.append("verdict: " + ("passed" if r.passed else "FAILED"))
-    return "\n".join(lines)

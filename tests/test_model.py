@@ -9,7 +9,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.params import PAPER_ARM, ArmParams
@@ -159,16 +158,16 @@ def _edited(tmp_path: Path, old: str, new: str) -> Path:
          "body 'link2': the centre of mass must lie on the link's z axis, got (0.1, 0, 0.5) m"),
         ('<inertial pos="0 0 0.5" mass="1.0" diaginertia="0.1 0.1 0.002"/>',
          '<inertial pos="0 0 0.5" mass="1.0" diaginertia="0.1 0.1 0.002" euler="0 0.3 0"/>',
-         "body 'link3': inertia tensor must be diagonal in the link frame (z along the link, y along "
-         "the joint axis); its principal axes are rotated by quaternion (0.988771, 0, 0.149438, 0)"),
+         ("body 'link3': inertia tensor must be diagonal in the link frame (z along the link, y along "
+         "the joint axis); its principal axes are rotated by quaternion (0.988771, 0, 0.149438, 0)")),
         ('<body name="link3" pos="0 0 1">', '<body name="link3" pos="0 0 1" euler="0 0 0.5">',
          "body 'link3': must not be rotated relative to its parent, got quaternion (0.968912, 0, 0, 0.247404)"),
         ('<body name="payload" pos="0 0 1">', '<body name="payload" pos="0 0.1 1">',
          "body 'payload': its origin must lie on the link's z axis, got (0, 0.1, 1) m"),
         ('<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
          '<inertial pos="0 0 0" mass="2" diaginertia="0.01 0.01 0.01"/>',
-         "body 'payload': must be a point mass at its origin (zero inertia), got centre (0, 0, 0) m "
-         "and inertia (0.01, 0.01, 0.01) kg·m²"),
+         ("body 'payload': must be a point mass at its origin (zero inertia), got centre (0, 0, 0) m "
+         "and inertia (0.01, 0.01, 0.01) kg·m²")),
         ('<motor name="m2" joint="j2" gear="1" ctrlrange="-50 50" forcerange="-50 50"/>',
          '<motor name="m2" joint="j3" gear="1" ctrlrange="-50 50" forcerange="-50 50"/>',
          "actuator 'm2': must drive joint 'j2'"),

@@ -19,7 +19,7 @@ from rerun.chunk import RrdReader
 
 from workcycle.optimizer.scenario import loads
 from workcycle.sim import cli, pareto
-from workcycle.sim.replay import validate
+from workcycle.sim.checks import validate
 
 # Low gravity gives an interior optimum (about 5.4 s) above the shortest feasible cycle (about
 # 4.2 s); the small budget keeps the test fast and the front still has at least two points.

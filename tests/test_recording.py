@@ -10,7 +10,7 @@ from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
 from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, time_nanos, write_recording
-from workcycle.sim.replay import validate
+from workcycle.sim.checks import validate
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
 # v3 = 0.60907 would exceed joint 3's limit by 0.4 mN·m), and one that overloads joint 3.

@@ -6,12 +6,11 @@ import json
 
 import numpy as np
 import pytest
-
+from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load
 from workcycle.sim.cli import main
 from workcycle.sim.model import build_model
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.sim.regress import _compare_all, random_states, regress
+from workcycle.sim.regress import compare_all, random_states, regress
 
 # Both sides are exact closed forms of the same rigid-body dynamics: only round-off may separate
 # them. Torques peak near 400 N·m on the random states, so 1e-9 N·m leaves ~1e3 x double
@@ -79,7 +78,7 @@ def test_regression_detects_a_model_that_drifted(scenario):
     arm = scenario.problem.arm
     model = build_model(arm.replace(payload=arm.payload + 1e-3))
     q, qd, qdd = random_states(50, seed=0)
-    out = _compare_all(arm, model, q, qd, qdd, _TORQUE_TOLERANCE, _MASS_TOLERANCE)
+    out = compare_all(arm, model, q, qd, qdd, _TORQUE_TOLERANCE, _MASS_TOLERANCE)
     assert not out["torque"].passed and not out["gravity"].passed and not out["mass_matrix"].passed
     # 1 g at up to 2 m from joint 2 weighs up to 0.0196 N·m there.
     assert 1e-3 < out["gravity"].max_abs[1] <= 2.0 * 1e-3 * 9.81 + 1e-12

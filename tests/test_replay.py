@@ -5,24 +5,18 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import mujoco
 import numpy as np
 import pytest
-
 from workcycle.optimizer.dynamics import inverse_dynamics
+from workcycle.optimizer.errors import InputError
+from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load, loads
+from workcycle.sim.checks import Check, assess, validate
 from workcycle.sim.cli import main
 from workcycle.sim.model import Plant
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.sim.replay import (
-    Check,
-    PerturbationRanges,
-    assess,
-    plan_times,
-    replay,
-    robustness,
-    sample_plants,
-    validate,
-)
+from workcycle.sim.replay import plan_times, replay
+from workcycle.sim.robustness import PerturbationRanges, robustness, sample_plants
 
 #: A feasible cycle near the paper's optimum, found by a local search on the analytic model:
 #: f = 4784.2, t_k = 6.809 s, continuous peaks (8.359, 49.984, 29.989) N·m, so joints 2 and 3
@@ -200,22 +194,48 @@ def test_contacts_are_reported_and_fail_on_request():
     assert lenient.contacts == failing.contacts
 
 
-def test_divergence_is_caught():
+def test_divergence_is_caught(tmp_path, monkeypatch, capfd):
     sc = loads("[limits]\ntorque = 1e9\n[validation]\nkp = 1e9\n")  # unstable gains, no clamp
-    r = validate(sc, X_FEASIBLE)
+    # MuJoCo's process-wide warning handler is neither called nor replaced by a replay, and
+    # nothing is printed or logged (MuJoCo's default writes MUJOCO_LOG.TXT in the working folder).
+    monkeypatch.chdir(tmp_path)
+    called: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(called.append)
+    try:
+        r = validate(sc, X_FEASIBLE)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    assert called == []
+    assert capfd.readouterr() == ("", "")
+    assert list(tmp_path.iterdir()) == []
     sim = r.check(Check.SIMULATION)
     assert not sim.passed
     assert "mjWARN_BADQACC" in r.warnings
+    # data.warning's counts: every step from the divergence on raises each of these.
+    assert set(r.warnings) == {"mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL"}
+    assert all(n > 1 for n in r.warnings.values())
+    assert sim.value == sum(r.warnings.values()) + int((~np.isfinite(r.replay.q_sim).all(axis=1)).sum())
     assert "non-finite state" in sim.detail
-    assert r.reasons[0].startswith("simulation: ")
+    assert "MuJoCo: Nan, Inf or huge value in QPOS at DOF " in sim.detail
+    assert r.reasons[0].startswith("simulation: mjWARN_BADQPOS x")
     assert np.isinf(r.max_tracking_error).any()
 
 
 def test_plan_times_reject_cycles_that_cannot_be_replayed(scenario):
-    with pytest.raises(ValueError, match=r"^x: every joint that moves needs a positive velocity$"):
+    with pytest.raises(InputError, match=r"^x: every joint that moves needs a positive velocity$") as e:
         plan_times(scenario, [0.0, 0.5, 0.5, 0.0, 0.0, 0.0])
-    with pytest.raises(ValueError, match=r"^x: the cycle lasts 1270 s, beyond the replay horizon of 20 s"):
+    assert (e.value.field, e.value.reason) == ("x", "every joint that moves needs a positive velocity")
+    with pytest.raises(InputError, match=r"^x: the cycle lasts 1270 s, beyond the replay horizon of 20 s"):
         plan_times(scenario, [0.001, 0.5, 0.5, 0.0, 0.0, 0.0])
+    with pytest.raises(InputError) as e:
+        plan_times(scenario, [0.5, 0.5, 0.5, -1.0, 0.0, 0.0])
+    assert str(e.value) == ("x: start times must be >= 0 (the replay starts at rest at A at t = 0), "
+                            "got [-1.0, 0.0, 0.0]")
+    with pytest.raises(InputError) as e:
+        replay(scenario, X_FEASIBLE, feedforward="late")
+    assert e.value.field == "feedforward"
+    assert str(e.value) == "feedforward: expected one of midpoint, step, got 'late'"
     t, end = plan_times(scenario, X_FEASIBLE)
     tk = float(scenario.problem.evaluate(X_FEASIBLE).cycle_time[0])
     assert t[end] >= tk > t[end - 1]
@@ -233,8 +253,13 @@ def test_sampled_plants_are_reproducible_and_in_range(scenario):
     for name, hi in (("damping", 0.3), ("frictionloss", 0.4), ("armature", 0.05)):
         v = np.array([getattr(p, name) for p in a])
         assert np.all((v >= 0) & (v <= hi)) and v.max() > hi / 2
-    with pytest.raises(ValueError, match=r"^payload: perturbation fraction must be <= 1, got 1.5$"):
+    with pytest.raises(InputError, match=r"^payload: perturbation fraction must be <= 1, got 1.5$") as e:
         PerturbationRanges(payload=1.5)
+    assert e.value.field == "payload"
+    with pytest.raises(InputError) as e:
+        PerturbationRanges(friction=-0.1)
+    assert (e.value.field, str(e.value)) == ("friction", ("friction: perturbation range must be a finite number >= 0, "
+                                                         "got -0.1"))
 
 
 def test_robustness_of_an_optimum_on_its_limits(scenario):

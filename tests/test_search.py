@@ -96,7 +96,7 @@ _FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the s
 
 def test_free_shape_search_meets_its_target_and_validates():
     from workcycle.optimizer.scenario import DEFAULT_SCENARIO
-    from workcycle.sim.replay import validate
+    from workcycle.sim.checks import validate
 
     sc = load(DEFAULT_SCENARIO.parent / "free_shape.toml")
     assert sc.problem.shape_free and sc.problem.dim == 12

@@ -1,0 +1,73 @@
+"""The human-readable reports of ``workcycle validate`` and ``workcycle regress``: the text that
+the command line prints where ``--json`` is not given."""
+
+from __future__ import annotations
+
+from .checks import Check, ValidationReport
+from .regress import RegressionReport
+from .robustness import RobustnessReport
+
+__all__ = ["format_regression", "format_robustness", "format_validation"]
+
+
+def format_validation(r: ValidationReport, title: str = "") -> str:
+    """The human-readable report of ``workcycle validate``."""
+    mode = "open loop (feed-forward only)" if r.open_loop else "feed-forward + PD"
+    plant = "nominal plant" if r.plant.nominal else "perturbed plant"
+    lines = []
+    if title:
+        lines.append(title)
+    lines += [
+        (f"x = {', '.join(f'{v:g}' for v in r.x)}   t_k = {r.cycle_time:.4f} s   "
+        f"step {r.settings.timestep * 1e3:g} ms (RK4)   {mode}   {plant} (payload {r.plant.arm.payload:g} kg)"),
+        "joint   max tracking [rad]   peak required / limit [N·m]   peak commanded [N·m]",
+    ]
+    for i in range(3):
+        lines.append(f"  {i + 1}   {r.max_tracking_error[i]:18.3e}   {r.peak_required_torque[i]:13.4f} / "
+                     f"{r.torque_limit[i]:<8g}   {r.peak_commanded_torque[i]:18.4f}")
+    lines.append(f"end-effector error at t_k: {r.final_position_error:.3e} m   saturated steps: "
+                 f"{r.saturated_steps}   warnings: {', '.join(f'{k} x{v}' for k, v in r.warnings.items()) or 'none'}")
+    lines.append(f"contacts: {r.check(Check.CONTACT).detail}")
+    if r.passed:
+        lines.append("verdict: passed")
+    else:
+        lines.append(f"verdict: FAILED (first: {r.first_failure.label})")
+        lines += [f"  - {reason}" for reason in r.reasons]
+    return "\n".join(lines)
+
+
+def format_robustness(rb: RobustnessReport) -> str:
+    """The human-readable summary of ``workcycle validate --perturb``."""
+    g = rb.ranges
+    lines = [
+        (f"perturbed plants: {rb.passed} of {rb.plants} pass (seed {rb.seed}; payload ±{g.payload:g}, "
+        f"damping <= {g.damping:g} N·m·s/rad, friction <= {g.friction:g} N·m, armature <= {g.armature:g} kg·m²)"),
+    ]
+    if rb.first_failures:
+        lines.append("fails first: " + ", ".join(f"{k} {v}" for k, v in
+                                                 sorted(rb.first_failures.items(), key=lambda kv: -kv[1])))
+    lines.append("  #   payload [kg]   max damping   max friction   max armature   verdict")
+    for i, r in enumerate(rb.reports):
+        p = r.plant
+        verdict = "passed" if r.passed else f"failed: {r.first_failure.label}"
+        lines.append(f"  {i + 1:<3} {p.arm.payload:12.4f}   {max(p.damping):11.4f}   {max(p.frictionloss):12.4f}"
+                     f"   {max(p.armature):12.5f}   {verdict}")
+    return "\n".join(lines)
+
+
+def format_regression(r: RegressionReport) -> str:
+    """The human-readable report of ``workcycle regress``."""
+    lines = [(f"analytic model against MuJoCo: x = {', '.join(f'{v:g}' for v in r.x)}; "
+             f"{r.samples} random states, seed {r.seed}")]
+    for label, group in (("trajectory", r.trajectory), ("random states", r.random)):
+        n = next(iter(group.values())).samples
+        lines.append(f"{label} ({n} samples)      max |diff| per joint            max rel. diff per joint")
+        for c in group.values():
+            abs_ = "  ".join(f"{v:9.2e}" for v in c.max_abs)
+            rel = "  ".join(f"{v:9.2e}" for v in c.max_rel)
+            flag = "ok" if c.passed else f"BEYOND {c.tolerance:g}"
+            lines.append(f"  {c.name:<12} [{c.unit:>5}]  {abs_}   {rel}   {flag}")
+    lines.append(f"max_abs_error = {r.max_abs_error:.3e} N·m (tolerance {r.tolerance:g}), "
+                 f"mass matrix {r.max_mass_matrix_error:.3e} kg·m² (tolerance {r.mass_tolerance:g})")
+    lines.append("verdict: " + ("passed" if r.passed else "FAILED"))
+    return "\n".join(lines)
