@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load
 from workcycle.sim.cli import main
@@ -82,6 +83,16 @@ def test_regression_detects_a_model_that_drifted(scenario):
     assert not out["torque"].passed and not out["gravity"].passed and not out["mass_matrix"].passed
     # 1 g at up to 2 m from joint 2 weighs up to 0.0196 N·m there.
     assert 1e-3 < out["gravity"].max_abs[1] <= 2.0 * 1e-3 * 9.81 + 1e-12
+
+
+def test_bad_arguments_are_input_errors_naming_the_argument(scenario):
+    with pytest.raises(InputError) as e:
+        regress(scenario, PAPER_X, samples=-1)
+    assert (e.value.field, str(e.value)) == ("samples", "samples: expected a whole number >= 0, got -1")
+    with pytest.raises(InputError) as e:
+        regress(scenario, [0.001, 0.5, 0.5, 0.0, 0.0, 0.0], samples=0)
+    assert e.value.field == "x"
+    assert str(e.value).startswith("x: the cycle lasts 1270 s, beyond the replay horizon of 20 s")
 
 
 def test_cli_regress_json_and_exit_codes(capsys):
