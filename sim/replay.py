@@ -58,7 +58,7 @@ from workcycle.optimizer.scenario import Scenario
 
 from .model import EE_SITE, Plant, mujoco_inverse
 
-__all__ = ["FEEDFORWARD", "ContactEvent", "Replay", "plan_times", "readonly", "replay"]
+__all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay"]
 
 # A cycle end t_k that falls on a step time up to this round-off [steps] is not given one extra step.
 _GRID_ROUNDOFF = 1e-9
@@ -188,6 +188,51 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
     return np.arange(steps + 1) * dt, end_index
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class Plan:
+    """The plan of x at every step time of its replay, and the feed-forward of every hold interval.
+
+    Attributes:
+      time: (n,) step times j·timestep [s] (see :func:`plan_times`).  end_index: first sample at or
+        after t_k.
+      q, qd, qdd: (n, 3) planned angles [rad], velocities [rad/s], accelerations [rad/s²].
+      ff_time: (n,) when tau_ff is evaluated [s]: mid-step or the step time.
+      tau_ff: (n, 3) the analytic inverse dynamics of the plan at ff_time [N·m], the feed-forward
+        for the step from time[j] to time[j + 1].
+    """
+
+    time: np.ndarray
+    end_index: int
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    ff_time: np.ndarray
+    tau_ff: np.ndarray
+
+
+def plan(scenario: Scenario, x, feedforward: str = "midpoint") -> Plan:
+    """The plan a replay of x follows, vectorised over its step times.
+
+    Args:
+      scenario: the problem and the [validation] settings (time step, settling).
+      x: (d,) decision vector.
+      feedforward: "midpoint" evaluates the torque for the step from t_j to t_j + dt at
+        t_j + dt/2, "step" at t_j (see the module docstring).
+    Raises:
+      InputError: x cannot be replayed (see :func:`plan_times`), or feedforward is not one of
+        FEEDFORWARD.
+    """
+    pr = scenario.problem
+    x = np.asarray(x, dtype=float)
+    t, end_index = plan_times(scenario, x)
+    if feedforward not in FEEDFORWARD:
+        raise InputError("feedforward", f"expected one of {', '.join(FEEDFORWARD)}, got {feedforward!r}")
+    q, qd, qdd = pr.trajectory(x, t)
+    t_ff = t + 0.5 * scenario.validation.timestep if feedforward == "midpoint" else t
+    tau_ff = inverse_dynamics(*pr.trajectory(x, t_ff), pr.arm)
+    return Plan(time=t, end_index=end_index, q=q, qd=qd, qdd=qdd, ff_time=t_ff, tau_ff=tau_ff)
+
+
 _WARNING_NAMES = [w.name for w in sorted(mujoco.mjtWarning.__members__.values(), key=int)
                   if w != mujoco.mjtWarning.mjNWARNING]
 # The count every warning kind starts from, so that MuJoCo takes each as already reported.
@@ -214,19 +259,14 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
     """
     pr, vs = scenario.problem, scenario.validation
     x = np.array(x, dtype=float)
-    t, end_index = plan_times(scenario, x)
+    p = plan(scenario, x, feedforward)
+    t, end_index, q_plan, qd_plan, qdd_plan, t_ff, tau_ff = (
+        p.time, p.end_index, p.q, p.qd, p.qdd, p.ff_time, p.tau_ff)
     if plant is None:
         plant = Plant(pr.arm, mjcf=scenario.mjcf)
     limit = np.array(pr.torque_limit, dtype=float)
     dt = vs.timestep
 
-    if feedforward not in FEEDFORWARD:
-        raise InputError("feedforward", f"expected one of {', '.join(FEEDFORWARD)}, got {feedforward!r}")
-
-    # The plan at every step time, vectorised, and the feed-forward of every hold interval.
-    q_plan, qd_plan, qdd_plan = pr.trajectory(x, t)
-    t_ff = t + 0.5 * dt if feedforward == "midpoint" else t
-    tau_ff = inverse_dynamics(*pr.trajectory(x, t_ff), pr.arm)
     kp, kd = np.array(vs.kp, dtype=float), np.array(vs.kd, dtype=float)
     if open_loop:
         kp, kd = np.zeros(3), np.zeros(3)
