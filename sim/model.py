@@ -125,7 +125,7 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
 
     bodies = [_named(model, "body", name) for name in LINKS + (PAYLOAD,)]
     parents = (0,) + tuple(b.id for b in bodies[:3])
-    for body, parent in zip(bodies, parents):
+    for body, parent in zip(bodies, parents, strict=True):
         if int(body.parentid[0]) != parent:
             want = model.body(parent).name
             raise InputError(f"body {body.name!r}", f"must be a child of {want!r}, "
@@ -137,7 +137,7 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
             raise InputError(f"body {body.name!r}", "gravity compensation must be 0")
 
     # Joint i sits at the origin of link i, about the axis of the convention.
-    for i, (name, body, axis) in enumerate(zip(JOINTS, bodies, _AXES)):
+    for name, body, axis in zip(JOINTS, bodies[:3], _AXES, strict=True):
         j = _named(model, "joint", name)
         where = f"joint {name!r}"
         if int(j.type[0]) != mujoco.mjtJoint.mjJNT_HINGE:
@@ -175,7 +175,7 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
         lengths.append(length)
 
     masses, com, inertia = [], [], []
-    for body, length in zip(bodies[:3], lengths):
+    for body, length in zip(bodies[:3], lengths, strict=True):
         where = f"body {body.name!r}"
         c = _on_axis(where, body.ipos, "the centre of mass")
         if not 0.0 <= c <= length:
@@ -220,7 +220,7 @@ def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
     if model.nu != 3:
         raise InputError("model", f"expected 3 actuators m1, m2, m3, got {model.nu}")
     limits = np.empty(3)
-    for i, (name, joint) in enumerate(zip(ACTUATORS, JOINTS)):
+    for i, (name, joint) in enumerate(zip(ACTUATORS, JOINTS, strict=True)):
         a = _named(model, "actuator", name)
         where = f"actuator {name!r}"
         jid = _named(model, "joint", joint).id
@@ -419,7 +419,7 @@ def _compiled(key: str, source: str, content: bytes | None, arm: ArmParams, limi
     spec.option.gravity = [0.0, 0.0, -arm.gravity]
     links = [spec.body(name) for name in LINKS]
     distal = links[1:] + [spec.body(PAYLOAD)]
-    for i, (link, child) in enumerate(zip(links, distal)):
+    for i, (link, child) in enumerate(zip(links, distal, strict=True)):
         link.explicitinertial = True
         link.mass = arm.masses[i]
         link.ipos = [0.0, 0.0, arm.com[i]]

@@ -10,12 +10,13 @@ branch, it compares:
 * the analytic gravity g(q) with ``qfrc_bias`` at zero velocity;
 * the analytic mass matrix with ``mj_fullM``.
 
-Both sides use the same :class:`~workcycle.optimizer.params.ArmParams`; the MuJoCo side is the model
-:func:`workcycle.sim.model.build_model` compiles from ``assets/arm.xml``, or from the scenario's MJCF when
-it names one (contacts off: random states may go through the floor). Per joint it reports the largest absolute difference and the relative
-difference, the largest absolute difference divided by the largest magnitude of the MuJoCo
-value over the same samples (a normwise relative error, which stays meaningful where a torque
-crosses zero). For the mass matrix, "joint i" is row i.
+Both sides use the same :class:`~workcycle.optimizer.params.ArmParams`; the MuJoCo side is the
+model :func:`workcycle.sim.model.build_model` compiles from ``assets/arm.xml``, or from the
+scenario's MJCF when it names one (contacts off: random states may go through the floor). Per
+joint it reports the largest absolute difference and the relative difference, the largest
+absolute difference divided by the largest magnitude of the MuJoCo value over the same samples
+(a normwise relative error, which stays meaningful where a torque crosses zero). For the mass
+matrix, "joint i" is row i.
 """
 
 from __future__ import annotations

@@ -124,7 +124,8 @@ def test_build_model_applies_plant_effects_and_moves_the_geometry():
     assert g.size[1] == pytest.approx(0.4)  # half-length of a 0.8 m capsule
     np.testing.assert_allclose(g.pos, [0.0, 0.0, 0.4])
     # Such a plant is no longer the analytic model, and says so.
-    with pytest.raises(ValueError, match=re.escape("joint 'j1': damping must be 0 (the analytic model has none), got 0.1")):
+    message = "joint 'j1': damping must be 0 (the analytic model has none), got 0.1"
+    with pytest.raises(InputError, match=re.escape(message)):
         params_from_model(m)
 
 
