@@ -8,7 +8,7 @@
   along the joint axis, so phi2 = 0 points link 2 straight up and phi3 is link 3's angle
   relative to link 2. All angles are in radians, lengths in metres, masses in kilograms.
 
-  sim/model.py reads the analytic parameters back from the compiled model by name, and rejects a
+  sim/mjcf.py reads the analytic parameters back from the compiled model by name, and rejects a
   model that is not a chain of this shape. Scenario-specific values (payload, lengths, limits,
   damping, ...) are applied in code with mujoco.MjSpec (sim.model.build_model), never by editing
   a copy of this file.

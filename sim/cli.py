@@ -33,7 +33,7 @@ def load_scenario(path: str | None) -> Scenario:
     from workcycle.optimizer import scenario
 
     def arm_from_mjcf(p: Path):
-        from workcycle.sim.model import arm_from_mjcf
+        from workcycle.sim.mjcf import arm_from_mjcf
 
         return arm_from_mjcf(p)
 

@@ -56,7 +56,8 @@ from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector
 from workcycle.optimizer.scenario import Scenario
 
-from .model import EE_SITE, Plant, mujoco_inverse
+from .mjcf import EE_SITE
+from .model import Plant, mujoco_inverse
 
 __all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay"]
 

@@ -12,14 +12,8 @@ import pytest
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.params import PAPER_ARM, ArmParams
-from workcycle.sim.model import (
-    ARM_XML,
-    Plant,
-    build_model,
-    params_from_mjcf,
-    params_from_model,
-    torque_limits_from_model,
-)
+from workcycle.sim.mjcf import ARM_XML, params_from_mjcf, params_from_model, torque_limits_from_model
+from workcycle.sim.model import Plant, build_model
 
 # Geometry computed by MuJoCo and by the closed-form kinematics agree to round-off [m].
 _POSITION_ROUNDOFF = 1e-12
