@@ -222,6 +222,19 @@ def test_divergence_is_caught(tmp_path, monkeypatch, capfd):
     assert np.isinf(r.max_tracking_error).any()
 
 
+def test_a_diverged_report_is_strict_json_with_nulls():
+    """The report leaves non-finite values (a diverged replay) to the one JSON policy of the
+    output layer, which writes them as null."""
+    jsonio = pytest.importorskip("workcycle.sim.jsonio")
+    sc = loads("[limits]\ntorque = 1e9\n[validation]\nkp = 1e9\n")
+    r = validate(sc, X_FEASIBLE, keep_replay=False)
+    assert np.isinf(r.max_tracking_error).all()
+    out = json.loads(jsonio.dumps(r.to_dict()))
+    assert out["max_tracking_error"] == [None, None, None]
+    assert out["final_position_error"] is None
+    assert out["first_failure"] == "simulation"
+
+
 def test_plan_times_reject_cycles_that_cannot_be_replayed(scenario):
     with pytest.raises(InputError, match=r"^x: every joint that moves needs a positive velocity$") as e:
         plan_times(scenario, [0.0, 0.5, 0.5, 0.0, 0.0, 0.0])
