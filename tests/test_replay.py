@@ -232,7 +232,9 @@ def test_a_diverged_report_is_strict_json_with_nulls():
     out = json.loads(jsonio.dumps(r.to_dict()))
     assert out["max_tracking_error"] == [None, None, None]
     assert out["final_position_error"] is None
-    assert out["first_failure"] == "simulation"
+    checks = {c["check"]: c for c in out["checks"]}
+    assert checks["simulation"]["passed"] is False
+    assert checks["tracking"]["value"] is None and checks["tracking"]["passed"] is False
 
 
 def test_plan_times_reject_cycles_that_cannot_be_replayed(scenario):
