@@ -16,7 +16,7 @@ from pathlib import Path
 
 
 def once(out: Path) -> tuple[float, dict]:
-    env = dict(os.environ, MUJOCO_GL="egl")
+    env = dict(os.environ)
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "workcycle.sim.cli", "run", "--out", str(out), "--json"],
                        capture_output=True, text=True, env=env, check=False)

@@ -30,9 +30,10 @@ from workcycle.optimizer.scenario import ASSETS, SEED_MAX, shipped_scenarios
 from workcycle.sim import jobs, pareto_job, pipeline, text
 from workcycle.sim.jsonio import dumps
 from workcycle.sim.pareto import POINTS
-from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE, default_x, format_regression, regress
-from workcycle.sim.replay import (PerturbationRanges, format_robustness, format_validation, robustness,
-                                  validate)
+from workcycle.sim.checks import validate
+from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
+from workcycle.sim.robustness import PerturbationRanges, robustness
+from workcycle.sim.validation_text import format_regression, format_robustness, format_validation
 from workcycle.sim.rundir import remove_staging
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 70, 130

@@ -33,7 +33,7 @@ MAX_RESULT_BYTES = 64 * 1024 * 1024
 def load_scenario(path: str | Path | None) -> Scenario:
     """Load a scenario (a path, a shipped name or None for the paper's), reading the arm and
     its torque limits from an MJCF when it names one."""
-    from workcycle.sim.model import arm_from_mjcf
+    from workcycle.sim.mjcf import arm_from_mjcf
 
     return _scenario.load(path, arm_from_mjcf=arm_from_mjcf)
 

@@ -23,7 +23,7 @@ from workcycle.sim.jobs import optimization_report, run_search
 from workcycle.sim.jsonio import dumps
 from workcycle.sim.plots import require_matplotlib, write_plots
 from workcycle.sim.recording import write_recording
-from workcycle.sim.replay import validate
+from workcycle.sim.checks import validate
 from workcycle.sim.rundir import RunFolder, run_stem, versions
 
 __all__ = ["Candidate", "RunResult", "candidates_from_history", "run", "is_paper_problem", "FILES"]

@@ -8,9 +8,14 @@
 
 import contextlib
 import io
+import os
 import signal
 import subprocess
 import sys
+
+# Nothing renders; importing dm_control (tests of the model and the environment) would
+# otherwise look for a display.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 import pytest
 
