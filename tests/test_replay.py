@@ -341,7 +341,7 @@ def test_cli_validate_bad_result_file(capsys, tmp_path, content, message):
     (["validate"], "one of the arguments --x --result is required"),
     (["validate", "--x", "1,2,3,4,5,6", "--result", "r.json"], "argument --result: not allowed with argument --x"),
     (["validate", "--x", "0.001,0.5,0.5,0,0,0"],
-     "x: the cycle lasts 1270 s, beyond the replay horizon of 20 s (twice the cycle-time cap)"),
+     "--x: the cycle lasts 1270 s, beyond the replay horizon of 20 s (twice the cycle-time cap)"),
     (["validate", "--x", "0.5,0.5,0.5,0,0,0", "--perturb", "-2"], "argument --perturb: must be >= 0, got -2"),
     (["validate", "--x", "0.5,0.5,0.5,0,0,0", "--perturb-payload", "2"],
      "argument --perturb-payload: must be a finite number >= 0 and <= 1, got '2'"),
