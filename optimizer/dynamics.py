@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InputError
 from .params import ArmParams, dynamics_coefficients
 
 __all__ = [
@@ -69,14 +70,14 @@ def _coefficients(params: ArmParams | np.ndarray) -> np.ndarray:
         return dynamics_coefficients(params)
     k = np.asarray(params, dtype=float)
     if k.shape != (8,):
-        raise ValueError(f"params: expected ArmParams or 8 coefficients, got shape {k.shape}")
+        raise InputError("params", f"expected ArmParams or 8 coefficients, got shape {k.shape}")
     return k
 
 
 def _split(name: str, a) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     if a.shape[-1:] != (3,):
-        raise ValueError(f"{name}: expected shape (..., 3), got {a.shape}")
+        raise InputError(name, f"expected shape (..., 3), got {a.shape}")
     return a
 
 

@@ -8,7 +8,7 @@ an InputError to exit 2 and shows ``<field>: <reason>``. Any other exception is 
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+__all__ = ["InputError", "ScenarioError"]
 
 
 class InputError(ValueError):
@@ -24,3 +24,8 @@ class InputError(ValueError):
 
     def __reduce__(self):  # pickles with both arguments
         return type(self), (self.field, self.reason)
+
+
+class ScenarioError(InputError):
+    """A scenario that cannot be used: ``field`` is the scenario field (``task.end``), the
+    file (``paper.toml``) or ``scenario`` for the file as a whole."""

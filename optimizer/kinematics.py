@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from .errors import InputError
 from .params import ArmParams
 
 __all__ = ["joint_positions", "end_effector", "inverse_kinematics", "branch_of", "UnreachableError"]
@@ -21,8 +22,8 @@ __all__ = ["joint_positions", "end_effector", "inverse_kinematics", "branch_of",
 _REACH_ROUNDOFF = 1e-12
 
 
-class UnreachableError(ValueError):
-    """A Cartesian point lies outside the arm's workspace."""
+class UnreachableError(InputError):
+    """A Cartesian point lies outside the arm's workspace; ``field`` names the point."""
 
 
 def joint_positions(q, params: ArmParams) -> np.ndarray:
@@ -90,16 +91,16 @@ def inverse_kinematics(point, reach: int, elbow: int, params: ArmParams, name: s
     """
     p = np.asarray(point, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"{name}: expected 3 finite coordinates")
+        raise InputError(name, "expected 3 finite coordinates")
     if reach not in (1, -1):
-        raise ValueError(f"{name}: reach must be +1 or -1, got {reach!r}")
+        raise InputError(name, f"reach must be +1 or -1, got {reach!r}")
     if elbow not in (1, -1):
-        raise ValueError(f"{name}: elbow must be +1 or -1, got {elbow!r}")
+        raise InputError(name, f"elbow must be +1 or -1, got {elbow!r}")
     l1, l2, l3 = params.lengths
     x, y, z = p
     r_xy = math.hypot(x, y)
     if r_xy == 0.0:
-        raise UnreachableError(f"{name}: lies on the base axis, where φ1 is undefined")
+        raise UnreachableError(name, "lies on the base axis, where φ1 is undefined")
     rho = reach * r_xy
     phi1 = math.atan2(reach * y, reach * x)
     h = z - l1
@@ -108,7 +109,7 @@ def inverse_kinematics(point, reach: int, elbow: int, params: ArmParams, name: s
     if abs(c3) > 1.0 + _REACH_ROUNDOFF:
         dist = math.sqrt(d2)
         raise UnreachableError(
-            f"{name}: ({x:g}, {y:g}, {z:g}) m is out of reach: its distance {dist:.4g} m from "
+            name, f"({x:g}, {y:g}, {z:g}) m is out of reach: its distance {dist:.4g} m from "
             f"joint 2 is outside [{abs(l2 - l3):.4g}, {l2 + l3:.4g}] m"
         )
     c3 = min(1.0, max(-1.0, c3))

@@ -1,7 +1,7 @@
 """The work-cycle objective (eqs. (3), (15), (16)) and its constraints σ(x) <= 0 (eqs. (10),
 (11): the paper's 18, and 15 more when the profile's shape is free), evaluated for a whole
 swarm in one call. The paper's penalty (12)-(14) that turns σ into a cost is in
-:mod:`workcycle.optimizer.pso`.
+:mod:`workcycle.optimizer.paper_swarm`.
 
 Integration rule: each particle's cycle [0, t_k] is split into N = 2·⌈t_k / (2·dt)⌉ equal
 intervals (h = t_k / N <= dt) and ∫ M_i² dt is taken with composite Simpson's rule, so the
@@ -21,9 +21,21 @@ import math
 import numpy as np
 
 from . import _kernel
+from .errors import InputError
 from .params import ArmParams, dynamics_coefficients
-from .profile import (MODELS, SCURVE, TRAPEZOID, Timing, duration, has_cruise, model_ids,
-                      peak_jerk, timing, trajectory, velocity_for_duration)
+from .profile import (
+    MODELS,
+    SCURVE,
+    TRAPEZOID,
+    Timing,
+    duration,
+    has_cruise,
+    model_ids,
+    peak_jerk,
+    timing,
+    trajectory,
+    velocity_for_duration,
+)
 
 __all__ = ["Problem", "Evaluation", "constraint_names", "REFINE_MARGIN"]
 
@@ -112,19 +124,20 @@ def _vec3(name, value, positive=False, nonneg=False, allow_inf=False):
     if a.shape == ():
         a = np.full(3, float(a))
     if a.shape != (3,):
-        raise ValueError(f"{name}: expected a scalar or 3 values, got shape {a.shape}")
+        raise InputError(name, f"expected a scalar or 3 values, got shape {a.shape}")
     if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
-        raise ValueError(f"{name}: values must be finite")
+        raise InputError(name, "values must be finite")
     if positive and np.any(a <= 0):
-        raise ValueError(f"{name}: values must be positive")
+        raise InputError(name, "values must be positive")
     if nonneg and np.any(a < 0):
-        raise ValueError(f"{name}: values must be non-negative")
+        raise InputError(name, "values must be non-negative")
     return a
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Problem:
-    """One work-cycle optimisation problem (spec §3-5) in SI units.
+    """One work-cycle optimisation problem (spec §3-5) in SI units; every field is required
+    (a scenario file's defaults are those of :data:`workcycle.optimizer.schema.FIELDS`).
 
     Attributes:
       arm: the manipulator.
@@ -148,20 +161,20 @@ class Problem:
     arm: ArmParams
     q_start: np.ndarray
     q_end: np.ndarray
-    t_accel: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 0.05))
-    t_const: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 0.1))
-    v_max: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 1.15))
-    torque_limit: np.ndarray = dataclasses.field(default_factory=lambda: np.array([10.0, 50.0, 30.0]))
-    cycle_cap: float = 10.0
-    weights: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.1, 0.6, 0.3]))
-    dt: float = 0.005
-    torque_reserve: float = 0.0
-    motion: tuple[str, str, str] | str = ("scurve", "scurve", "scurve")
-    shape_free: bool = False
-    t_accel_min: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 0.02))
-    t_accel_max: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 0.5))
-    t_const_max: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, 1.0))
-    max_jerk: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, np.inf))
+    t_accel: np.ndarray
+    t_const: np.ndarray
+    v_max: np.ndarray
+    torque_limit: np.ndarray
+    cycle_cap: float
+    weights: np.ndarray
+    dt: float
+    torque_reserve: float
+    motion: tuple[str, str, str] | str
+    shape_free: bool
+    t_accel_min: np.ndarray
+    t_accel_max: np.ndarray
+    t_const_max: np.ndarray
+    max_jerk: np.ndarray
 
     def __post_init__(self) -> None:
         fields = {
@@ -189,18 +202,18 @@ class Problem:
             if self.shape_free:  # t_accel and t_const are then only a starting shape
                 break
             if m == SCURVE and self.t_accel[j] <= 0:
-                raise ValueError(f"t_accel: joint {j + 1} is an S-curve, whose t_a must be > 0")
+                raise InputError("t_accel", f"joint {j + 1} is an S-curve, whose t_a must be > 0")
             if m == TRAPEZOID and self.t_const[j] <= 0:
-                raise ValueError(f"t_const: joint {j + 1} is a trapezoid, whose acceleration "
+                raise InputError("t_const", f"joint {j + 1} is a trapezoid, whose acceleration "
                                  "time t_z must be > 0")
         if np.any(self.t_accel_min > self.t_accel_max):
-            raise ValueError("t_accel_min: must not exceed t_accel_max")
+            raise InputError("t_accel_min", "must not exceed t_accel_max")
         if not (math.isfinite(self.cycle_cap) and self.cycle_cap > 0):
-            raise ValueError("cycle_cap: must be a positive number of seconds")
+            raise InputError("cycle_cap", "must be a positive number of seconds")
         if not (math.isfinite(self.dt) and 0 < self.dt <= self.cycle_cap):
-            raise ValueError("dt: must be positive and not longer than the cycle-time cap")
+            raise InputError("dt", "must be positive and not longer than the cycle-time cap")
         if not (math.isfinite(self.torque_reserve) and 0 <= self.torque_reserve < 1):
-            raise ValueError("torque_reserve: must be a fraction in [0, 1)")
+            raise InputError("torque_reserve", "must be a fraction in [0, 1)")
         object.__setattr__(self, "_k", dynamics_coefficients(self.arm))
 
     # -- derived quantities -------------------------------------------------------------------
@@ -297,9 +310,9 @@ class Problem:
         if x.ndim == 1:
             x = x[None, :]
         if x.ndim != 2 or x.shape[1] != d:
-            raise ValueError(f"x: expected shape (n, {d}) or ({d},), got {x.shape}")
+            raise InputError("x", f"expected shape (n, {d}) or ({d},), got {x.shape}")
         if not np.all(np.isfinite(x)):
-            raise ValueError("x: values must be finite")
+            raise InputError("x", "values must be finite")
         n = x.shape[0]
         x = np.ascontiguousarray(x)
         lim = self.effective_torque_limit
@@ -308,7 +321,7 @@ class Problem:
         elif refine == "all":
             refine_from = np.zeros(3)
         else:
-            raise ValueError(f"refine: expected 'near-limit' or 'all', got {refine!r}")
+            raise InputError("refine", f"expected 'near-limit' or 'all', got {refine!r}")
         ta, tz = self.shape_of(x)
         if self.shape_free:
             # a free shape outside its bounds is penalised below; the motion itself needs

@@ -13,6 +13,9 @@ import math
 
 import numpy as np
 
+from .errors import InputError
+from .schema import defaults
+
 __all__ = ["ArmParams", "PAPER_ARM", "dynamics_coefficients"]
 
 
@@ -30,24 +33,20 @@ class ArmParams:
       gravity: magnitude of gravitational acceleration, acting along -z [m/s²].
     """
 
-    lengths: tuple[float, float, float] = (0.4, 1.0, 1.0)
-    masses: tuple[float, float, float] = (0.9, 1.2, 1.0)
-    com: tuple[float, float, float] = (0.2, 0.5, 0.5)
-    inertia: tuple[tuple[float, float, float], ...] = (
-        (0.05, 0.03, 0.05),
-        (0.1, 0.1, 0.002),
-        (0.1, 0.1, 0.002),
-    )
-    payload: float = 2.0
-    gravity: float = 9.81
+    lengths: tuple[float, float, float]
+    masses: tuple[float, float, float]
+    com: tuple[float, float, float]
+    inertia: tuple[tuple[float, float, float], ...]
+    payload: float
+    gravity: float
 
     def __post_init__(self) -> None:
         def vec3(name: str, value) -> tuple[float, float, float]:
             arr = np.asarray(value, dtype=float)
             if arr.shape != (3,):
-                raise ValueError(f"{name}: expected 3 values, got shape {arr.shape}")
+                raise InputError(name, f"expected 3 values, got shape {arr.shape}")
             if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name}: values must be finite")
+                raise InputError(name, "values must be finite")
             return tuple(float(a) for a in arr)
 
         lengths = vec3("lengths", self.lengths)
@@ -55,24 +54,24 @@ class ArmParams:
         com = vec3("com", self.com)
         inertia = np.asarray(self.inertia, dtype=float)
         if inertia.shape != (3, 3):
-            raise ValueError(f"inertia: expected shape (3, 3), got {inertia.shape}")
+            raise InputError("inertia", f"expected shape (3, 3), got {inertia.shape}")
         if not np.all(np.isfinite(inertia)) or np.any(inertia < 0):
-            raise ValueError("inertia: values must be finite and non-negative")
+            raise InputError("inertia", "values must be finite and non-negative")
         for i, (a, b, c) in enumerate(inertia):
             if a > b + c or b > a + c or c > a + b:
-                raise ValueError(f"inertia: link {i + 1}'s diagonal ({a:g}, {b:g}, {c:g}) is not a rigid "
+                raise InputError("inertia", f"link {i + 1}'s diagonal ({a:g}, {b:g}, {c:g}) is not a rigid "
                                  "body's: no moment may exceed the sum of the other two")
         if min(lengths) <= 0:
-            raise ValueError("lengths: every link length must be positive")
+            raise InputError("lengths", "every link length must be positive")
         if min(masses) < 0:
-            raise ValueError("masses: masses must be non-negative")
+            raise InputError("masses", "masses must be non-negative")
         for i, (c, l) in enumerate(zip(com, lengths)):
             if not 0.0 <= c <= l:
-                raise ValueError(f"com: offset of link {i + 1} must lie on the link, in [0, {l}]")
+                raise InputError("com", f"offset of link {i + 1} must lie on the link, in [0, {l}]")
         if not (math.isfinite(self.payload) and self.payload >= 0):
-            raise ValueError("payload: must be a finite non-negative mass")
+            raise InputError("payload", "must be a finite non-negative mass")
         if not (math.isfinite(self.gravity) and self.gravity >= 0):
-            raise ValueError("gravity: must be finite and non-negative")
+            raise InputError("gravity", "must be finite and non-negative")
         object.__setattr__(self, "lengths", lengths)
         object.__setattr__(self, "masses", masses)
         object.__setattr__(self, "com", com)
@@ -84,8 +83,8 @@ class ArmParams:
         return dataclasses.replace(self, **changes)
 
 
-#: The paper's arm: Tab. 2 and the inertia tensors of spec §1.
-PAPER_ARM = ArmParams()
+#: The paper's arm: Tab. 2 and the inertia tensors of spec §1, the scenario schema's defaults.
+PAPER_ARM = ArmParams(**{k: v for k, v in defaults("robot").items() if k != "mjcf"})
 
 # Indices into the coefficient vector returned by dynamics_coefficients.
 K0, KA, KB, KC, KD, KE, KG2, KG3 = range(8)

@@ -38,6 +38,8 @@ import math
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["MODELS", "SCURVE", "TRAPEZOID", "CYCLOIDAL", "QUINTIC", "model_ids", "Timing",
            "timing", "trajectory", "scurve", "phase", "trapezoid_phase", "duration",
            "local_motion", "joint_motion", "velocity_for_duration", "peak_acceleration",
@@ -54,10 +56,10 @@ def model_ids(motion) -> np.ndarray:
     """(3,) integer ids of a model name, or of one name per joint."""
     names = (motion,) * 3 if isinstance(motion, str) else tuple(motion)
     if len(names) != 3:
-        raise ValueError(f"motion: expected one model or 3, got {len(names)}")
+        raise InputError("motion", f"expected one model or 3, got {len(names)}")
     for n in names:
         if n not in MODELS:
-            raise ValueError(f"motion: unknown model {n!r}; expected one of {', '.join(MODELS)}")
+            raise InputError("motion", f"unknown model {n!r}; expected one of {', '.join(MODELS)}")
     return np.array([MODELS.index(n) for n in names], dtype=np.int64)
 
 
@@ -240,7 +242,7 @@ def timing(x, s, ta, tz, t_cap: float, models=(SCURVE, SCURVE, SCURVE)) -> Timin
     """
     x = np.asarray(x, dtype=float)
     if x.shape[-1] not in (6, 12):
-        raise ValueError(f"x: expected shape (..., 6) or (..., 12), got {x.shape}")
+        raise InputError("x", f"expected shape (..., 6) or (..., 12), got {x.shape}")
     s = np.asarray(s, dtype=float)
     if x.shape[-1] == 12:
         ta, tz = x[..., 6:9], x[..., 9:12]

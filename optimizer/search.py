@@ -1,4 +1,9 @@
-"""The work-cycle search: a Problem and scenario search settings in, a PSOResult out."""
+"""The work-cycle search: a Problem and scenario search settings in, a PSOResult out.
+
+The paper's search runs on x itself; the default search runs on z = (v, u, [shape]) with the
+start times as fractions u of their slack (:func:`slack_map`), so that the search box holds the
+velocity, start-time and cycle-time constraints.
+"""
 
 from __future__ import annotations
 
@@ -6,14 +11,27 @@ import dataclasses
 
 import numpy as np
 
+from .errors import InputError
 from .objective import Problem
+from .paper_swarm import PaperSettings, paper_pso
 from .profile import velocity_for_duration
-from .pso import DefaultSettings, PaperSettings, PSOResult, default_pso, paper_pso
+from .restart_search import DefaultSettings, default_pso
+from .schema import SearchSettings, defaults
+from .swarm import PSOResult
 
 __all__ = ["optimize", "violation_scale", "slack_map", "slack_unmap", "synchronised_seeds", "search_box",
            "ALGORITHMS"]
 
 ALGORITHMS = ("default", "paper")
+
+#: The scenario fields that the swarms' settings come from, by the settings' names: an
+#: InputError about one of these settings names the scenario field.
+_SCENARIO_FIELDS = {"max_evaluations": "search.max_evaluations"}
+
+#: Swarm size and run budget of the default search when the shape is free (x of 12): twice the
+#: dimensions need bigger swarms and runs (benchmarks/bench_search.py --free measures them).
+FREE_SHAPE_PARTICLES = 30
+FREE_SHAPE_RUN_EVALUATIONS = 8_000
 
 
 def violation_scale(problem: Problem) -> np.ndarray:
@@ -105,43 +123,59 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
       rng: the only source of randomness (numpy.random.default_rng(seed)).
       algorithm: "default" or "paper".
       particles, iterations, max_evaluations: override the settings.
-      search: optimizer.scenario.SearchSettings; the paper's values when None.
+      search: the scenario's SearchSettings; the schema's defaults when None.
       callback: called with every IterLog as it is made.
       init: optional (k, d) decision vectors to start from (e.g. a solution of a neighbouring
         problem): the default search seeds them, after its synchronised motions, into the first
         swarm of every run; the paper's search puts them in place of its first k particles.
     Returns:
       The PSOResult, with x and the history's best_x as decision vectors x.
+    Raises:
+      InputError: an unknown algorithm, or a budget too small for the swarm (field
+        "search.max_evaluations").
     """
     if algorithm not in ALGORITHMS:
-        raise ValueError(f"algorithm: expected one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+        raise InputError("algorithm", f"expected one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
     over = {k: v for k, v in dict(particles=particles, iterations=iterations,
                                   max_evaluations=max_evaluations).items() if v is not None}
+    search = SearchSettings(**defaults("search")) if search is None else search
+    try:
+        if algorithm == "paper":
+            return _paper_search(problem, rng, search, over, callback, init)
+        return _default_search(problem, rng, search, over, callback, init)
+    except InputError as e:
+        if e.field in _SCENARIO_FIELDS:
+            raise InputError(_SCENARIO_FIELDS[e.field], e.reason) from None
+        raise
 
-    if algorithm == "paper":
-        lo, hi = problem.bounds()
 
-        def evaluate(x):
-            ev = problem.evaluate(x)
-            return ev.f, ev.sigma
+def _paper_search(problem: Problem, rng, search: SearchSettings, over: dict, callback,
+                  init) -> PSOResult:
+    """The paper's swarm on x, with the scenario's settings and the overrides ``over``."""
+    lo, hi = problem.bounds()
 
-        sv, st = (0.1, 0.5) if search is None else (search.step_velocity, search.step_time)
-        step = (sv,) * 3 + (st,) * 3 + tuple((hi[6:] - lo[6:]) / 10.0)
-        s = PaperSettings(step=step)
-        if search is not None:
-            s = dataclasses.replace(s, particles=search.particles, iterations=search.iterations,
-                                    max_evaluations=search.max_evaluations, chi=search.chi,
-                                    inertia=search.inertia, c1=search.c1, c2=search.c2,
-                                    topology=search.topology, alpha=search.alpha)
-        s = dataclasses.replace(s, **over)
-        start = None
-        if init is not None:
-            start = rng.uniform(lo, hi, (s.particles, lo.size))
-            k = min(len(init), s.particles)
-            start[:k] = np.asarray(init, dtype=float)[:k]
-        return paper_pso(evaluate, lo, hi, rng, s, init=start, callback=callback)
+    def evaluate(x):
+        ev = problem.evaluate(x)
+        return ev.f, ev.sigma
 
-    # The default search works in z = (v, u, [shape]) coordinates, see slack_map.
+    step = ((search.step_velocity,) * 3 + (search.step_time,) * 3
+            + tuple((hi[6:] - lo[6:]) / 10.0))
+    s = PaperSettings(particles=search.particles, iterations=search.iterations,
+                      max_evaluations=search.max_evaluations, chi=search.chi,
+                      inertia=search.inertia, c1=search.c1, c2=search.c2, step=step,
+                      topology=search.topology, alpha=search.alpha)
+    s = dataclasses.replace(s, **over)
+    start = None
+    if init is not None:
+        start = rng.uniform(lo, hi, (s.particles, lo.size))
+        k = min(len(init), s.particles)
+        start[:k] = np.asarray(init, dtype=float)[:k]
+    return paper_pso(evaluate, lo, hi, rng, s, init=start, callback=callback)
+
+
+def _default_search(problem: Problem, rng, search: SearchSettings, over: dict, callback,
+                    init) -> PSOResult:
+    """The default search on z = (v, u, [shape]) (see slack_map), the result in x."""
     to_x = slack_map(problem)
     lo, hi = search_box(problem)
 
@@ -149,14 +183,11 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
         ev = problem.evaluate(to_x(z))
         return ev.f, ev.sigma
 
-    s = DefaultSettings(violation_scale=tuple(violation_scale(problem)))
+    s = DefaultSettings(max_evaluations=search.max_evaluations,
+                        violation_scale=tuple(violation_scale(problem)))
     if problem.shape_free:
-        # Twice the dimensions: bigger swarms and runs. On the paper's scenario with a free
-        # shape, 30 particles and 8 000 evaluations a run reach f <= 3 150 on 10 of 10 seeds,
-        # the 6-dimensional settings (20, 4 000) on 9 (benchmarks/bench_search.py --free).
-        s = dataclasses.replace(s, particles=30, run_evaluations=8_000)
-    if search is not None and search.max_evaluations is not None:
-        s = dataclasses.replace(s, max_evaluations=search.max_evaluations)
+        s = dataclasses.replace(s, particles=FREE_SHAPE_PARTICLES,
+                                run_evaluations=FREE_SHAPE_RUN_EVALUATIONS)
 
     def in_x(h):
         return dataclasses.replace(h, best_x=to_x(h.best_x[None, :])[0])

@@ -24,7 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from workcycle.optimizer.kinematics import joint_positions
-from workcycle.optimizer.pso import IterLog
+from workcycle.optimizer.swarm import IterLog
 from workcycle.optimizer.scenario import Scenario
 
 __all__ = ["write_plots", "FILES", "MISSING_MATPLOTLIB"]

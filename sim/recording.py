@@ -82,7 +82,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from workcycle.optimizer.kinematics import end_effector, joint_positions
-from workcycle.optimizer.pso import IterLog
+from workcycle.optimizer.swarm import IterLog
 from workcycle.optimizer.scenario import Scenario
 
 __all__ = ["write_recording", "APPLICATION_ID", "ARM_FRAME_PERIOD", "JOINTS", "time_nanos"]

@@ -5,9 +5,15 @@ The comparison with MuJoCo's mj_inverse lives in test_regress.py.
 
 import numpy as np
 import pytest
-
-from workcycle.optimizer.dynamics import (bias_forces, gravity_torque, inverse_dynamics, kinetic_energy,
-                                mass_matrix, potential_energy)
+from workcycle.optimizer.dynamics import (
+    bias_forces,
+    gravity_torque,
+    inverse_dynamics,
+    kinetic_energy,
+    mass_matrix,
+    potential_energy,
+)
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import joint_positions
 from workcycle.optimizer.params import PAPER_ARM, ArmParams
 from workcycle.optimizer.profile import scurve
@@ -123,5 +129,12 @@ def test_batched_equals_one_at_a_time():
 
 
 def test_shape_errors_name_the_argument():
-    with pytest.raises(ValueError, match=r"^qd: expected shape \(\.\.\., 3\), got \(2,\)$"):
+    with pytest.raises(InputError, match=r"^qd: expected shape \(\.\.\., 3\), got \(2,\)$") as e:
         inverse_dynamics(np.zeros(3), np.zeros(2), np.zeros(3), PAPER_ARM)
+    assert e.value.field == "qd"
+
+
+def test_bad_arm_names_the_parameter():
+    with pytest.raises(InputError) as e:
+        PAPER_ARM.replace(com=(0.2, 1.5, 0.5))
+    assert (e.value.field, e.value.reason) == ("com", "offset of link 2 must lie on the link, in [0, 1.0]")

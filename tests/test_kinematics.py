@@ -2,8 +2,14 @@ import math
 
 import numpy as np
 import pytest
-
-from workcycle.optimizer.kinematics import UnreachableError, branch_of, end_effector, inverse_kinematics, joint_positions
+from workcycle.optimizer.errors import InputError
+from workcycle.optimizer.kinematics import (
+    UnreachableError,
+    branch_of,
+    end_effector,
+    inverse_kinematics,
+    joint_positions,
+)
 from workcycle.optimizer.params import PAPER_ARM
 
 _TAB1 = 1e-3  # Tab. 1 prints 3 decimals
@@ -59,6 +65,8 @@ def test_unreachable_point_names_the_point():
     assert str(e.value) == (
         "task.end: (3, 0, 0.4) m is out of reach: its distance 3 m from joint 2 is outside [0, 2] m"
     )
+    assert isinstance(e.value, InputError) and e.value.field == "task.end"
+    assert e.value.reason.startswith("(3, 0, 0.4) m is out of reach")
 
 
 def test_point_on_base_axis_is_rejected():
@@ -67,5 +75,6 @@ def test_point_on_base_axis_is_rejected():
 
 
 def test_branch_must_be_a_sign():
-    with pytest.raises(ValueError, match=r"^point: elbow must be \+1 or -1, got 0$"):
+    with pytest.raises(InputError, match=r"^point: elbow must be \+1 or -1, got 0$") as e:
         inverse_kinematics(A_XYZ, 1, 0, PAPER_ARM)
+    assert (e.value.field, e.value.reason) == ("point", "elbow must be +1 or -1, got 0")

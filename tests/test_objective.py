@@ -5,13 +5,13 @@ import math
 
 import numpy as np
 import pytest
-
 from workcycle.optimizer.dynamics import inverse_dynamics
+from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
-from workcycle.optimizer.pso import paper_h
-from workcycle.optimizer.pso import paper_penalty as penalty
-from workcycle.optimizer.scenario import load
 from workcycle.optimizer.paper import PAPER_F, PAPER_X
+from workcycle.optimizer.paper_swarm import paper_h
+from workcycle.optimizer.paper_swarm import paper_penalty as penalty
+from workcycle.optimizer.scenario import load
 
 PAPER_F_REL = 2e-3  # issue: within 0.2 %
 _TK_TOL = 1e-3  # s
@@ -195,7 +195,21 @@ def test_torque_reserve_tightens_the_limit(problem):
 
 
 def test_bad_x_is_rejected(problem):
-    with pytest.raises(ValueError, match=r"^x: expected shape \(n, 6\) or \(6,\), got \(2, 5\)$"):
+    with pytest.raises(InputError, match=r"^x: expected shape \(n, 6\) or \(6,\), got \(2, 5\)$"):
         problem.evaluate(np.zeros((2, 5)))
-    with pytest.raises(ValueError, match=r"^x: values must be finite$"):
+    with pytest.raises(InputError, match=r"^x: values must be finite$") as e:
         problem.evaluate(np.array([np.nan, 0, 0, 0, 0, 0]))
+    assert (e.value.field, e.value.reason) == ("x", "values must be finite")
+    with pytest.raises(InputError, match=r"^refine: expected 'near-limit' or 'all', got 'some'$"):
+        problem.evaluate(PAPER_X, refine="some")
+
+
+def test_bad_problem_names_the_field():
+    pr = load().problem
+    with pytest.raises(InputError) as e:
+        dataclasses.replace(pr, dt=0.0)
+    assert str(e.value) == "dt: must be positive and not longer than the cycle-time cap"
+    assert e.value.field == "dt"
+    with pytest.raises(InputError) as e:
+        dataclasses.replace(pr, weights=[1.0, -1.0, 0.0])
+    assert (e.value.field, str(e.value)) == ("weights", "weights: values must be non-negative")

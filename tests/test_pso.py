@@ -1,12 +1,12 @@
 """Both swarms on closed-form problems with known optima, and the search's contracts."""
 
-import math
 
 import numpy as np
 import pytest
-
-from workcycle.optimizer.pso import (DefaultSettings, PaperSettings, Status, better, default_pso,
-                           paper_pso)
+from workcycle.optimizer.errors import InputError
+from workcycle.optimizer.paper_swarm import PaperSettings, paper_pso
+from workcycle.optimizer.restart_search import DefaultSettings, default_pso
+from workcycle.optimizer.swarm import Status, better
 
 _OPT_TOL = 1e-6  # distance to a known optimum after a converged default search
 _PAPER_TOL = 1e-3  # the paper's swarm has no polish
@@ -193,3 +193,18 @@ def test_default_search_stops_at_its_iteration_limit():
                     DefaultSettings(max_evaluations=100_000, iterations=7))
     assert r.status is Status.ITERATIONS
     assert r.iterations == 7 and len(r.history) == 7
+
+
+def test_bad_input_is_an_input_error_naming_its_field():
+    with pytest.raises(InputError) as e:
+        default_pso(sphere, np.zeros((2, 2)), np.ones((2, 2)), np.random.default_rng(0))
+    assert e.value.field == "bounds"
+    assert str(e.value) == "bounds: lo and hi must be 1-D of one length, got (2, 2) and (2, 2)"
+    with pytest.raises(InputError) as e:
+        default_pso(sphere, *BOX5, np.random.default_rng(0), DefaultSettings(max_evaluations=39))
+    assert (e.value.field, e.value.reason) == (
+        "max_evaluations", "the default search needs at least two swarms' worth (40 for 20 particles), got 39")
+    with pytest.raises(InputError) as e:
+        paper_pso(sphere, *BOX5, np.random.default_rng(0), PaperSettings(particles=10, max_evaluations=9))
+    assert str(e.value) == ("max_evaluations: the paper's search evaluates its whole swarm of 10 first, "
+                            "got a budget of 9")

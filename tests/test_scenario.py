@@ -2,14 +2,18 @@
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-from workcycle.optimizer.params import PAPER_ARM
-from workcycle.optimizer.scenario import DEFAULT_SCENARIO, ScenarioError, load, loads, to_toml
 from workcycle.optimizer.paper import PAPER_X
+from workcycle.optimizer.params import PAPER_ARM
+from workcycle.optimizer.scenario import (
+    DEFAULT_SCENARIO,
+    ScenarioError,
+    load,
+    loads,
+    to_toml,
+)
 
 _TAB1 = 1e-3  # rad, Tab. 1 prints 3 decimals
 
@@ -136,3 +140,59 @@ def test_cli_bad_scenario_exit_2_one_line(tmp_path, text, message):
 def test_cli_bad_arguments_exit_2(tmp_path, args, message):
     r = _cli(*args, cwd=tmp_path)
     assert (r.returncode, r.stderr) == (2, f"workcycle: error: {message}\n")
+
+
+def test_paper_file_is_the_schema_defaults():
+    """assets/paper.toml names the scenario; every value it resolves to is the schema's default."""
+    from workcycle.optimizer.schema import FIELDS, defaults
+
+    sc, empty = load(), loads("")
+    assert (sc.name, sc.seed) == ("paper", 1) and sc.description
+    assert {k: v for k, v in sc.resolved.items() if k != "description"} == \
+           {k: v for k, v in empty.resolved.items() if k != "description"}
+    for section in FIELDS:
+        if section in ("", "task"):
+            continue
+        want = {k: v for k, v in defaults(section).items() if k != "mjcf"}
+        assert sc.resolved[section] == want, section
+
+
+def test_settings_and_arm_defaults_come_from_the_schema():
+    import dataclasses
+
+    from workcycle.optimizer.paper_swarm import PaperSettings
+    from workcycle.optimizer.restart_search import DefaultSettings
+    from workcycle.optimizer.schema import (
+        FIELDS,
+        SearchSettings,
+        ValidationSettings,
+        default,
+    )
+
+    assert [f.name for f in dataclasses.fields(SearchSettings)] == list(FIELDS["search"])
+    assert [f.name for f in dataclasses.fields(ValidationSettings)] == list(FIELDS["validation"])
+    p, d = PaperSettings(), DefaultSettings()
+    for key in ("particles", "iterations", "chi", "inertia", "c1", "c2", "topology", "alpha"):
+        assert getattr(p, key) == default("search", key), key
+    for key in ("max_evaluations", "chi", "inertia", "c1", "c2"):
+        assert getattr(d, key) == default("search", key), key
+    arm = {k: v for k, v in dataclasses.asdict(PAPER_ARM).items()}
+    assert arm["lengths"] == tuple(default("robot", "lengths"))
+    assert [list(r) for r in arm["inertia"]] == default("robot", "inertia")
+    assert (arm["payload"], arm["gravity"]) == (default("robot", "payload"), default("robot", "gravity"))
+
+
+@pytest.mark.parametrize("text,field,reason", [
+    ("[robot]\ncom = [0.2, 1.5, 0.5]", "robot.com", "offset of link 2 must lie on the link, in [0, 1.0]"),
+    ("[task]\nend = { point = [3, 0, 0.4], reach = 1, elbow = 1 }", "task.end",
+     "(3, 0, 0.4) m is out of reach: its distance 3 m from joint 2 is outside [0, 2] m"),
+    ("[limits]\ntorque_reserve = 1.0", "limits.torque_reserve", "must be < 1, got 1.0"),
+    ("colour = 1", "colour", "unknown key"),
+])
+def test_scenario_errors_are_input_errors_with_their_field(text, field, reason):
+    from workcycle.optimizer.errors import InputError
+
+    with pytest.raises(ScenarioError) as e:
+        loads(text)
+    assert isinstance(e.value, InputError)
+    assert (e.value.field, e.value.reason, str(e.value)) == (field, reason, f"{field}: {reason}")

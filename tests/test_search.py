@@ -6,10 +6,9 @@ import sys
 
 import numpy as np
 import pytest
-
+from workcycle.optimizer.paper import PAPER_CYCLE_TIME, PAPER_F
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize, slack_map, synchronised_seeds
-from workcycle.optimizer.paper import PAPER_CYCLE_TIME, PAPER_F
 
 _TARGET_F = 4515.0  # issue 3: feasible with f <= 4515 in at least 19 of 20 seeds
 _TARGET_TK = 6.1  # s, "t_k close to 6.1 s"
@@ -109,3 +108,22 @@ def test_free_shape_search_meets_its_target_and_validates():
             best = (r.x, ev.f[0])
     assert good >= 9
     assert validate(sc, best[0], keep_replay=False).passed
+
+
+def test_a_budget_too_small_names_the_scenario_field(scenario):
+    """The search names search.max_evaluations itself, so the CLI only prints the message."""
+    from workcycle.optimizer.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        optimize(scenario.problem, np.random.default_rng(0), "default", max_evaluations=30)
+    assert e.value.field == "search.max_evaluations"
+    assert str(e.value) == ("search.max_evaluations: the default search needs at least two swarms' "
+                            "worth (40 for 20 particles), got 30")
+    with pytest.raises(InputError) as e:
+        optimize(scenario.problem, np.random.default_rng(0), "paper", search=scenario.search,
+                 particles=200, max_evaluations=100)
+    assert str(e.value) == ("search.max_evaluations: the paper's search evaluates its whole swarm of 200 "
+                            "first, got a budget of 100")
+    with pytest.raises(InputError) as e:
+        optimize(scenario.problem, np.random.default_rng(0), "cma")
+    assert str(e.value) == "algorithm: expected one of default, paper, got 'cma'"
