@@ -1,8 +1,9 @@
 """One evaluation of a 500-particle swarm of the paper's scenario (issue: at most 20 ms).
 
 Run: python benchmarks/bench_objective.py
-The swarm is drawn around the paper's x*, so every particle integrates ~1 600 samples and the
-torque peaks of joints 2 and 3 are refined (the worst case of the fast mode).
+The swarm is drawn around the paper's x*, so every particle integrates its whole cycle (about
+t_k / dt samples; the benchmark prints the number) and the torque peaks of joints 2 and 3 are
+refined (the worst case of the fast mode).
 """
 
 import time

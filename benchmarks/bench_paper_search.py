@@ -1,7 +1,7 @@
-"""A full paper-scale search, 500 particles x 75 iterations (issue 3: at most 1.5 s of wall
-time, not counting a one-time compile). Run: python benchmarks/bench_paper_search.py
+"""The wall time of a full paper-scale search, 500 particles x 75 iterations (issue 3's target:
+at most 1.5 s, not counting a one-time compile). Run: python benchmarks/bench_paper_search.py
 
-It reports the first evaluation of this process separately (the compile, or the load of the
+It reports the first evaluations of this process separately (the compile, or the load of the
 compile cache that an earlier process left), then the wall time of the search for a few seeds,
 for the paper's algorithm and for the default one.
 """
@@ -18,7 +18,7 @@ from workcycle.optimizer.paper import PAPER_X
 def main(seeds: int = 5) -> None:
     sc = load()
     x_star = PAPER_X
-    for n in (1, 500):  # the single-threaded and the threaded kernel
+    for n in (1, 500):  # one particle, and a swarm of the paper's size
         t0 = time.perf_counter()
         sc.problem.evaluate(np.tile(x_star, (n, 1)))
         print(f"first evaluation of {n} particle(s) in this process (compile, or load of the "
