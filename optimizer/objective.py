@@ -9,7 +9,7 @@ integral ends exactly at t_k. At the paper's x* this gives 4767.12, the exact in
 paper's fixed-step value is 4765.15). A cycle longer than ``horizon`` (twice the cycle-time cap;
 it is infeasible by eq. 11 anyway) is integrated up to the horizon only.
 
-Torque peaks are continuous-time: see :mod:`workcycle.optimizer._kernel`. A result called feasible here
+Torque peaks are continuous-time: see :mod:`workcycle.optimizer.kernel`. A result called feasible here
 keeps |M_i| <= M_max,i at every instant of the planned motion, not only at the samples.
 """
 
@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from . import _kernel
+from . import kernel
 from .errors import InputError
 from .params import ArmParams, dynamics_coefficients
 from .profile import (
@@ -335,7 +335,7 @@ class Problem:
         peak = np.empty((n, 3))
         tpeak = np.empty((n, 3))
         speak = np.empty((n, 3))
-        _kernel.evaluate_swarm(
+        kernel.evaluate_swarm(
             np.ascontiguousarray(x_eval[:, :6]), self.q_start, self.path, np.ascontiguousarray(ta),
             np.ascontiguousarray(tz), self._models, self._k, float(self.dt), float(self.horizon),
             refine_from, p, peak, tpeak, speak,

@@ -213,3 +213,27 @@ def test_bad_problem_names_the_field():
     with pytest.raises(InputError) as e:
         dataclasses.replace(pr, weights=[1.0, -1.0, 0.0])
     assert (e.value.field, str(e.value)) == ("weights", "weights: values must be non-negative")
+
+
+def test_kernel_cache_entries_follow_the_sources_they_inline():
+    """Every cached kernel entry point holds the digest of profile.py and dynamics.py in its
+    closure, which numba hashes into the cache key: an edit there selects a new entry."""
+    import hashlib
+    from pathlib import Path
+
+    import numba
+
+    from workcycle.optimizer import dynamics, kernel, profile
+
+    digest = hashlib.sha256(Path(profile.__file__).read_bytes()
+                            + Path(dynamics.__file__).read_bytes()).hexdigest()
+    assert kernel.SOURCES_DIGEST == digest
+    entry_points = [d for d in vars(kernel).values()
+                    if isinstance(d, numba.core.registry.CPUDispatcher)
+                    and d.targetoptions.get("inline") != "always"
+                    and d.py_func.__module__ == kernel.__name__]
+    assert kernel.evaluate_swarm in entry_points and kernel.cycle_end in entry_points
+    for d in entry_points:
+        cells = [c.cell_contents for c in d.py_func.__closure__ or ()]
+        inlines_nothing = d.py_func.__name__ == "_simpson_of_squares"  # arithmetic on its array only
+        assert inlines_nothing or digest in cells, d.py_func.__name__
