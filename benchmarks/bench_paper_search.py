@@ -9,10 +9,9 @@ for the paper's algorithm and for the default one.
 import time
 
 import numpy as np
-
+from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
-from workcycle.optimizer.paper import PAPER_X
 
 
 def main(seeds: int = 5) -> None:

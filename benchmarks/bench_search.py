@@ -11,7 +11,6 @@ import argparse
 import time
 
 import numpy as np
-
 from workcycle.optimizer.scenario import load, loads
 from workcycle.optimizer.search import optimize
 

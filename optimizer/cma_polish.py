@@ -8,13 +8,13 @@ from the clipped steps. It stops when its budget is spent or the step falls belo
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from .swarm import spread
 
-__all__ = ["cma_polish", "SIGMA_STOP"]
+__all__ = ["SIGMA_STOP", "cma_polish"]
 
 #: The polish ends when its step size σ falls below this fraction of the box width.
 SIGMA_STOP = 1e-12

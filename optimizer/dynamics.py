@@ -17,11 +17,11 @@ from .errors import InputError
 from .params import ArmParams, dynamics_coefficients
 
 __all__ = [
-    "inverse_dynamics",
-    "mass_matrix",
     "bias_forces",
     "gravity_torque",
+    "inverse_dynamics",
     "kinetic_energy",
+    "mass_matrix",
     "potential_energy",
     "torque_from_trig",
 ]

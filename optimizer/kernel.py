@@ -27,7 +27,6 @@ import numpy as np
 from . import dynamics, profile
 from .profile import SCURVE, TRAPEZOID
 
-
 #: sha256 of the sources the kernel inlines from other files (profile.py, dynamics.py). numba
 #: keys a cache entry on the compiled function's own file (kernel.py), bytecode and closure, not
 #: on what it inlines from elsewhere; the entry points hold this digest in their closures

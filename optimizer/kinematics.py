@@ -16,7 +16,7 @@ import numpy as np
 from .errors import InputError
 from .params import ArmParams
 
-__all__ = ["joint_positions", "end_effector", "inverse_kinematics", "branch_of", "UnreachableError"]
+__all__ = ["UnreachableError", "branch_of", "end_effector", "inverse_kinematics", "joint_positions"]
 
 # Tolerance on |cos φ3| beyond 1 accepted as round-off at the boundary of the workspace.
 _REACH_ROUNDOFF = 1e-12

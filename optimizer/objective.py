@@ -37,7 +37,7 @@ from .profile import (
     velocity_for_duration,
 )
 
-__all__ = ["Problem", "Evaluation", "constraint_names", "REFINE_MARGIN"]
+__all__ = ["REFINE_MARGIN", "Evaluation", "Problem", "constraint_names"]
 
 #: In the swarm evaluation, peaks of joints whose sampled peak is below (1 − REFINE_MARGIN)·M_max
 #: are left at their sampled value: the continuous peak exceeds the sampled one by far less

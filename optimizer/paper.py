@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PAPER_X", "PAPER_F", "PAPER_CYCLE_TIME", "PAPER_RESULT"]
+__all__ = ["PAPER_CYCLE_TIME", "PAPER_F", "PAPER_RESULT", "PAPER_X"]
 
 #: (6,) the published optimum x* = (v1, v2, v3 [rad/s], t1, t2, t3 [s]), 3 decimals as printed.
 PAPER_X = np.array([0.477, 0.596, 0.608, 1.254, 0.0, 1.849])

@@ -14,7 +14,7 @@ decided here:
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -31,7 +31,7 @@ from .swarm import (
     violation,
 )
 
-__all__ = ["PaperSettings", "paper_pso", "paper_h", "paper_penalty", "ring_best"]
+__all__ = ["PaperSettings", "paper_h", "paper_penalty", "paper_pso", "ring_best"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,7 +152,7 @@ def paper_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
         if s.topology == "global":
             guide = pb_x[g][None, :]
         else:
-            guide = pb_x[ring_best(lambda a, b: pb_fit[a] < pb_fit[b], n_p)]
+            guide = pb_x[ring_best(lambda a, b, fit=pb_fit: fit[a] < fit[b], n_p)]
         vel = velocity_step(vel, x, pb_x, guide, rng, s.chi, s.inertia, s.c1, s.c2, vmax)
         x = x + vel
         f, sigma = evaluate(x)

@@ -16,7 +16,7 @@ import numpy as np
 from .errors import InputError
 from .schema import defaults
 
-__all__ = ["ArmParams", "PAPER_ARM", "dynamics_coefficients"]
+__all__ = ["PAPER_ARM", "ArmParams", "dynamics_coefficients"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,7 +79,7 @@ class ArmParams:
         object.__setattr__(self, "payload", float(self.payload))
         object.__setattr__(self, "gravity", float(self.gravity))
 
-    def replace(self, **changes) -> "ArmParams":
+    def replace(self, **changes) -> ArmParams:
         return dataclasses.replace(self, **changes)
 
 

@@ -40,10 +40,27 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["MODELS", "SCURVE", "TRAPEZOID", "CYCLOIDAL", "QUINTIC", "model_ids", "Timing",
-           "timing", "trajectory", "scurve", "phase", "trapezoid_phase", "duration",
-           "local_motion", "joint_motion", "velocity_for_duration", "peak_acceleration",
-           "peak_jerk", "has_cruise"]
+__all__ = [
+    "CYCLOIDAL",
+    "MODELS",
+    "QUINTIC",
+    "SCURVE",
+    "TRAPEZOID",
+    "Timing",
+    "duration",
+    "has_cruise",
+    "joint_motion",
+    "local_motion",
+    "model_ids",
+    "peak_acceleration",
+    "peak_jerk",
+    "phase",
+    "scurve",
+    "timing",
+    "trajectory",
+    "trapezoid_phase",
+    "velocity_for_duration",
+]
 
 MODELS = ("scurve", "trapezoid", "cycloidal", "quintic")
 SCURVE, TRAPEZOID, CYCLOIDAL, QUINTIC = range(4)

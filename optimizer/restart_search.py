@@ -13,7 +13,7 @@ reaches the target.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -125,7 +125,7 @@ def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init
         k = min(len(init), n_p)
         x[:k] = np.clip(init[:k], lo, hi)
     vel = rng.uniform(-vmax, vmax, (n_p, d))
-    f, sg, vio = run(x)
+    f, _, vio = run(x)
     spent = n_p
     pb_x, pb_f, pb_v = x.copy(), f.copy(), vio.copy()
     run.log("swarm", spread(x, lo, hi))
@@ -133,7 +133,7 @@ def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init
         g = best_of(pb_f, pb_v)
         vel = velocity_step(vel, x, pb_x, pb_x[g], rng, s.chi, s.inertia, s.c1, s.c2, vmax)
         x = np.clip(x + vel, lo, hi)
-        f, sg, vio = run(x)
+        f, _, vio = run(x)
         spent += n_p
         take = better(f, vio, pb_f, pb_v)
         pb_x[take], pb_f[take], pb_v[take] = x[take], f[take], vio[take]

@@ -10,8 +10,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -21,9 +21,22 @@ from .objective import Problem
 from .params import ArmParams
 from .schema import FIELDS, SEED_MAX, SearchSettings, ValidationSettings, check_tables
 
-__all__ = ["ScenarioError", "Scenario", "SearchSettings", "ValidationSettings", "load", "loads",
-           "FIELDS", "SEED_MAX", "DEFAULT_SCENARIO", "ASSETS", "shipped_scenarios", "resolve_path",
-           "to_toml", "ArmLoader"]
+__all__ = [
+    "ASSETS",
+    "DEFAULT_SCENARIO",
+    "FIELDS",
+    "SEED_MAX",
+    "ArmLoader",
+    "Scenario",
+    "ScenarioError",
+    "SearchSettings",
+    "ValidationSettings",
+    "load",
+    "loads",
+    "resolve_path",
+    "shipped_scenarios",
+    "to_toml",
+]
 
 #: The shipped models and scenarios (the package workcycle.assets, the folder assets/).
 ASSETS = Path(__file__).resolve().parent.parent / "assets"

@@ -17,8 +17,18 @@ from typing import Any
 from .errors import ScenarioError
 from .profile import MODELS
 
-__all__ = ["Field", "FIELDS", "SEED_MAX", "SearchSettings", "ValidationSettings", "default",
-           "defaults", "field_name", "check_value", "check_tables"]
+__all__ = [
+    "FIELDS",
+    "SEED_MAX",
+    "Field",
+    "SearchSettings",
+    "ValidationSettings",
+    "check_tables",
+    "check_value",
+    "default",
+    "defaults",
+    "field_name",
+]
 
 #: Largest seed (2^63 − 1, the largest TOML integer).
 SEED_MAX = 2**63 - 1
@@ -287,7 +297,7 @@ def check_tables(data: dict) -> tuple[dict, set[tuple[str, str]]]:
         else:
             raise ScenarioError(key, "unknown key")
     for section, fields in FIELDS.items():
-        for key, f in fields.items():
+        for key in fields:
             if key not in out[section]:
                 out[section][key] = default(section, key)
     return out, given

@@ -19,8 +19,15 @@ from .restart_search import DefaultSettings, default_pso
 from .schema import SearchSettings, defaults
 from .swarm import PSOResult
 
-__all__ = ["optimize", "violation_scale", "slack_map", "slack_unmap", "synchronised_seeds", "search_box",
-           "ALGORITHMS"]
+__all__ = [
+    "ALGORITHMS",
+    "optimize",
+    "search_box",
+    "slack_map",
+    "slack_unmap",
+    "synchronised_seeds",
+    "violation_scale",
+]
 
 ALGORITHMS = ("default", "paper")
 
@@ -136,8 +143,8 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
     """
     if algorithm not in ALGORITHMS:
         raise InputError("algorithm", f"expected one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
-    over = {k: v for k, v in dict(particles=particles, iterations=iterations,
-                                  max_evaluations=max_evaluations).items() if v is not None}
+    given = {"particles": particles, "iterations": iterations, "max_evaluations": max_evaluations}
+    over = {k: v for k, v in given.items() if v is not None}
     search = SearchSettings(**defaults("search")) if search is None else search
     try:
         if algorithm == "paper":

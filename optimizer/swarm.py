@@ -18,14 +18,24 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from .errors import InputError
 
-__all__ = ["Objective", "Status", "IterLog", "PSOResult", "better", "best_of", "violation",
-           "spread", "check_box", "velocity_step"]
+__all__ = [
+    "IterLog",
+    "Objective",
+    "PSOResult",
+    "Status",
+    "best_of",
+    "better",
+    "check_box",
+    "spread",
+    "velocity_step",
+    "violation",
+]
 
 #: A batched objective: (n, d) positions -> ((n,) f, (n, m) sigma), feasible where sigma <= 0.
 Objective = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]

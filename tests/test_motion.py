@@ -6,11 +6,19 @@ import math
 
 import numpy as np
 import pytest
-
 from workcycle.optimizer.dynamics import inverse_dynamics
 from workcycle.optimizer.objective import CONSTRAINTS_FREE
-from workcycle.optimizer.profile import (CYCLOIDAL, MODELS, QUINTIC, SCURVE, TRAPEZOID, duration,
-                               peak_acceleration, peak_jerk, trajectory)
+from workcycle.optimizer.profile import (
+    CYCLOIDAL,
+    MODELS,
+    QUINTIC,
+    SCURVE,
+    TRAPEZOID,
+    duration,
+    peak_acceleration,
+    peak_jerk,
+    trajectory,
+)
 from workcycle.optimizer.scenario import load
 
 _FD_STEP = 1e-6  # s, central differences

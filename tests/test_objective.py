@@ -222,7 +222,6 @@ def test_kernel_cache_entries_follow_the_sources_they_inline():
     from pathlib import Path
 
     import numba
-
     from workcycle.optimizer import dynamics, kernel, profile
 
     digest = hashlib.sha256(Path(profile.__file__).read_bytes()

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.profile import phase, scurve, timing
 

@@ -4,7 +4,6 @@ import math
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from workcycle.optimizer.scenario import FIELDS, Scenario, ScenarioError, loads, to_toml
 
 scalars = st.one_of(
