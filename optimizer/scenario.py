@@ -108,7 +108,8 @@ def _resolve_point(where: str, spec: dict, arm: ArmParams) -> np.ndarray:
 
 
 #: Reads an MJCF file: returns the arm and its motors' torque limits (3,) [N·m]; raises
-#: InputError for a model that cannot be used.
+#: InputError for a model that cannot be used (its field names the element, e.g. "motor m2",
+#: and the scenario error then names robot.mjcf before it).
 ArmLoader = Callable[[Path], tuple[ArmParams, np.ndarray]]
 
 
@@ -137,7 +138,9 @@ def _arm_from_file(t: dict, given: set, mjcf: Path, arm_from_mjcf: ArmLoader | N
         raise ScenarioError("robot.mjcf", "reading an MJCF needs the simulator (use the workcycle CLI)")
     try:
         arm, motor_limits = arm_from_mjcf(mjcf)
-    except InputError as e:
+    except InputError as e:  # a model that cannot be used; any other exception is a bug
+        if e.field.startswith("robot.mjcf"):
+            raise ScenarioError(e.field, e.reason) from None
         raise ScenarioError("robot.mjcf", str(e)) from None
     motor_limits = [float(a) for a in motor_limits]
     if ("limits", "torque") in given and t["limits"]["torque"] != motor_limits:

@@ -196,3 +196,25 @@ def test_scenario_errors_are_input_errors_with_their_field(text, field, reason):
         loads(text)
     assert isinstance(e.value, InputError)
     assert (e.value.field, e.value.reason, str(e.value)) == (field, reason, f"{field}: {reason}")
+
+
+def test_an_unusable_mjcf_is_a_scenario_error_and_a_loader_bug_is_not(tmp_path):
+    from workcycle.optimizer.errors import InputError
+
+    (tmp_path / "arm.xml").write_text("<mujoco/>")
+    text = '[robot]\nmjcf = "arm.xml"\n'
+
+    def unusable(path):
+        raise InputError("motor m2", "must be a <motor> with gear 1 (torque equals control)")
+
+    with pytest.raises(ScenarioError) as e:
+        loads(text, source=tmp_path / "s.toml", arm_from_mjcf=unusable)
+    assert e.value.field == "robot.mjcf"
+    assert str(e.value) == "robot.mjcf: motor m2: must be a <motor> with gear 1 (torque equals control)"
+
+    def buggy(path):
+        raise ValueError("an unexpected failure")
+
+    with pytest.raises(ValueError, match="^an unexpected failure$") as e:
+        loads(text, source=tmp_path / "s.toml", arm_from_mjcf=buggy)
+    assert not isinstance(e.value, InputError)
