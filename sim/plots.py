@@ -30,7 +30,7 @@ import numpy as np
 
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import joint_positions
-from workcycle.optimizer.pso import IterLog
+from workcycle.optimizer.swarm import IterLog
 from workcycle.optimizer.scenario import Scenario
 
 __all__ = ["write_plots", "write_front_plot", "FILES", "require_matplotlib"]
