@@ -34,7 +34,11 @@ from .profile import SCURVE, TRAPEZOID
 SOURCES_DIGEST = hashlib.sha256(b"".join((Path(__file__).resolve().parent / name).read_bytes()
                                          for name in ("profile.py", "dynamics.py"))).hexdigest()
 
-_jit = numba.njit(inline="always", cache=True, fastmath=True)
+# The floating-point freedoms the compiler may take: no signed zeros, fused multiply-adds and
+# reassociation. Not the full fastmath=True: with nnan, ninf and arcp too, a kernel compiled in
+# this process and the same kernel loaded from numba's cache differ in the last bit.
+_FASTMATH = {"nsz", "contract", "reassoc"}
+_jit = numba.njit(inline="always", cache=True, fastmath=_FASTMATH)
 
 
 def _compile(fn, **deps):
@@ -55,7 +59,7 @@ _GOLDEN_ITERS = 60
 _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
 
 
-@numba.njit(inline="always", cache=True, fastmath=True)
+@numba.njit(inline="always", cache=True, fastmath=_FASTMATH)
 def _joint_at(model, t, t0, v, ta, tz, s):
     """Displacement from A, velocity and acceleration of one joint at time t (scalars)."""
     if v <= 0.0 or s == 0.0:
@@ -68,7 +72,7 @@ def _joint_at(model, t, t0, v, ta, tz, s):
     return _local(model, tau, v, s, ta, tz)
 
 
-@numba.njit(inline="always", cache=True, fastmath=True)
+@numba.njit(inline="always", cache=True, fastmath=_FASTMATH)
 def _fill(model, m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
     """One joint's q, qd, qdd at the samples i·h, i < m, written into q, qd, qdd.
 
@@ -284,13 +288,13 @@ def _entry_points(sources: str):
 
 
 _abs_fn, _golden_fn, _end_fn, _swarm_fn = _entry_points(SOURCES_DIGEST)
-_abs_torque = numba.njit(cache=True, fastmath=True)(_abs_fn)
-_golden_max = numba.njit(cache=True, fastmath=True)(_golden_fn)
-cycle_end = numba.njit(cache=True, fastmath=True)(_end_fn)
+_abs_torque = numba.njit(cache=True, fastmath=_FASTMATH)(_abs_fn)
+_golden_max = numba.njit(cache=True, fastmath=_FASTMATH)(_golden_fn)
+cycle_end = numba.njit(cache=True, fastmath=_FASTMATH)(_end_fn)
 cycle_end.__doc__ = _end_fn.__doc__
 
 # One build, threaded over particles, serves every swarm size. A second, single-threaded build
 # would save about 0.02 ms for one particle, but the compiler vectorises the two differently,
 # and a particle's f would then change in its last bit with the size of its batch.
-evaluate_swarm = numba.njit(parallel=True, cache=True, fastmath=True)(_swarm_fn)
+evaluate_swarm = numba.njit(parallel=True, cache=True, fastmath=_FASTMATH)(_swarm_fn)
 evaluate_swarm.__doc__ = _swarm_fn.__doc__
