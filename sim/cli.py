@@ -55,7 +55,7 @@ def _flag(args, field: str) -> str:
     """The name the user gave a library field on this command line."""
     if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
         return "--result"
-    if field in ("x", "result", "out", "points", "plots", "samples", "seed"):
+    if field in ("x", "result", "out", "points", "plots", "samples"):
         return "--" + field
     return field
 
