@@ -10,6 +10,7 @@ import time
 
 import numba
 import numpy as np
+
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load
 

@@ -9,6 +9,7 @@ for the paper's algorithm and for the default one.
 import time
 
 import numpy as np
+
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize

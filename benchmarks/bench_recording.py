@@ -10,14 +10,12 @@ prints the median and fastest wall time and the file size, and the one-off impor
 """
 
 import argparse
-import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-
 
 from workcycle.optimizer.scenario import load  # noqa: E402
 from workcycle.optimizer.search import optimize  # noqa: E402

@@ -20,6 +20,7 @@ import time
 
 import mujoco
 import numpy as np
+
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.profile import timing
 from workcycle.optimizer.scenario import load

@@ -38,7 +38,8 @@ def main() -> None:
             rest = wall - t["total"]
             print(f"run {i + 1}: wall {wall:.2f} s = start-up and imports {rest:.2f} s + search "
                   f"{t['search']:.2f} s + validation {t['validation']:.2f} s + recording "
-                  f"{t['recording']:.2f} s + writing {t['total'] - t['search'] - t['validation'] - t['recording'] - t['plots']:.2f} s")
+                  f"{t['recording']:.2f} s + writing "
+                  f"{t['total'] - t['search'] - t['validation'] - t['recording'] - t['plots']:.2f} s")
 
 
 if __name__ == "__main__":

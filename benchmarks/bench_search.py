@@ -11,6 +11,7 @@ import argparse
 import time
 
 import numpy as np
+
 from workcycle.optimizer.scenario import load, loads
 from workcycle.optimizer.search import optimize
 

@@ -121,7 +121,7 @@ def mass_matrix(q, params: ArmParams | np.ndarray) -> np.ndarray:
     """
     k = _coefficients(params)
     q = _split("q", q)
-    s2, s3, c3 = np.sin(q[..., 1]), np.sin(q[..., 2]), np.cos(q[..., 2])
+    s2, c3 = np.sin(q[..., 1]), np.cos(q[..., 2])
     s23 = np.sin(q[..., 1] + q[..., 2])
     out = np.zeros(q.shape[:-1] + (3, 3))
     out[..., 0, 0] = k[0] + k[1] * s2**2 + k[2] * s23**2 + 2.0 * k[3] * s2 * s23

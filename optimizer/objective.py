@@ -116,7 +116,7 @@ class Evaluation:
 
     def violations(self, i: int = 0) -> dict[str, float]:
         """Violated constraints of particle i: name -> amount σ_k > 0."""
-        return {name: float(v) for name, v in zip(self.names, self.sigma[i]) if v > 0.0}
+        return {name: float(v) for name, v in zip(self.names, self.sigma[i], strict=True) if v > 0.0}
 
 
 def _vec3(name, value, positive=False, nonneg=False, allow_inf=False):
@@ -270,14 +270,14 @@ class Problem:
         allowed [s] (0 for a joint that does not move)."""
         ta, tz = self._shortest_shape()
         return np.array([duration(int(m), abs(s), v, a, z) if s != 0 else 0.0
-                         for m, s, v, a, z in zip(self._models, self.path, self.v_max, ta, tz)])
+                         for m, s, v, a, z in zip(self._models, self.path, self.v_max, ta, tz, strict=True)])
 
     def v_min(self) -> np.ndarray:
         """(3,) slowest peak velocities that still let each joint finish within the cap when it
         starts at 0, with the shortest shape allowed [rad/s]."""
         ta, tz = self._shortest_shape()
         return np.array([velocity_for_duration(int(m), abs(s), self.cycle_cap, a, z)
-                         for m, s, a, z in zip(self._models, self.path, ta, tz)])
+                         for m, s, a, z in zip(self._models, self.path, ta, tz, strict=True)])
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(d,) lower and upper bounds of a search box that contains every feasible x."""

@@ -65,9 +65,9 @@ class ArmParams:
             raise InputError("lengths", "every link length must be positive")
         if min(masses) < 0:
             raise InputError("masses", "masses must be non-negative")
-        for i, (c, l) in enumerate(zip(com, lengths)):
-            if not 0.0 <= c <= l:
-                raise InputError("com", f"offset of link {i + 1} must lie on the link, in [0, {l}]")
+        for i, (c, length) in enumerate(zip(com, lengths, strict=True)):
+            if not 0.0 <= c <= length:
+                raise InputError("com", f"offset of link {i + 1} must lie on the link, in [0, {length}]")
         if not (math.isfinite(self.payload) and self.payload >= 0):
             raise InputError("payload", "must be a finite non-negative mass")
         if not (math.isfinite(self.gravity) and self.gravity >= 0):

@@ -186,7 +186,7 @@ def _check_sampling(t: dict) -> None:
                             f"{steps:.3g} steps; at most {MAX_STEPS:,} are allowed")
     if sum(obj["weights"]) <= 0:
         raise ScenarioError("objective.weights", "at least one weight must be positive")
-    if any(a > b for a, b in zip(mot["t_accel_min"], mot["t_accel_max"])):
+    if any(a > b for a, b in zip(mot["t_accel_min"], mot["t_accel_max"], strict=True)):
         raise ScenarioError("motion.t_accel_min", "must not exceed motion.t_accel_max")
     for j, m in enumerate(mot["model"]):
         if m == "trapezoid" and mot["t_const"][j] <= 0 and mot["shape"] == "fixed":

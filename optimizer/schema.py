@@ -70,7 +70,8 @@ FIELDS: dict[str, dict[str, Field]] = {
                       "ranges are the torque limits"),
         "lengths": Field("vec3s", [0.4, 1.0, 1.0], "m", "link lengths l1, l2, l3", lo=0, lo_open=True, hi=100.0),
         "masses": Field("vec3s", [0.9, 1.2, 1.0], "kg", "link masses m1, m2, m3", lo=0, lo_open=True, hi=1e6),
-        "com": Field("vec3s", [0.2, 0.5, 0.5], "m", "centre of mass of each link from its proximal joint", lo=0, hi=100.0),
+        "com": Field("vec3s", [0.2, 0.5, 0.5], "m", "centre of mass of each link from its proximal joint",
+                     lo=0, hi=100.0),
         "inertia": Field("mat33", [[0.05, 0.03, 0.05], [0.1, 0.1, 0.002], [0.1, 0.1, 0.002]], "kg·m²",
                          "inertia diagonals (Ixx, Iyy, Izz) of each link about its centre of mass; "
                          "z along the link, y along the joint axis", lo=0, lo_open=True, hi=1e6),

@@ -206,5 +206,5 @@ def _default_search(problem: Problem, rng, search: SearchSettings, over: dict, c
     r = default_pso(evaluate_z, lo, hi, rng, dataclasses.replace(s, **over), init=seeds,
                     callback=cb)
     xs = to_x(np.array([h.best_x for h in r.history]))
-    hist = tuple(dataclasses.replace(h, best_x=xh) for h, xh in zip(r.history, xs))
+    hist = tuple(dataclasses.replace(h, best_x=xh) for h, xh in zip(r.history, xs, strict=True))
     return dataclasses.replace(r, x=to_x(r.x[None, :])[0], history=hist)

@@ -26,6 +26,7 @@ import enum
 import math
 
 import numpy as np
+
 from workcycle.optimizer.scenario import Scenario, ValidationSettings
 
 from .model import Plant

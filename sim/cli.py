@@ -28,13 +28,13 @@ from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.names import x_form
 from workcycle.optimizer.scenario import ASSETS, SEED_MAX, shipped_scenarios
 from workcycle.sim import jobs, pareto_job, pipeline, text
+from workcycle.sim.checks import validate
 from workcycle.sim.jsonio import dumps
 from workcycle.sim.pareto import POINTS
-from workcycle.sim.checks import validate
 from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
 from workcycle.sim.robustness import PerturbationRanges, robustness
-from workcycle.sim.validation_text import format_regression, format_robustness, format_validation
 from workcycle.sim.rundir import remove_staging
+from workcycle.sim.validation_text import format_regression, format_robustness, format_validation
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 70, 130
 

@@ -40,6 +40,7 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco.wrapper import MjModel
 from dm_control.rl import control
 from dm_env import specs
+
 from workcycle.optimizer.scenario import Scenario
 
 from .model import Plant

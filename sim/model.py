@@ -16,6 +16,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.params import ArmParams
 

@@ -277,7 +277,7 @@ def slopes(front) -> list[dict]:
       ``df`` [N²·m²·s], ``dt`` [s] and ``df_dt`` [N²·m²] (negative: a longer cycle is cheaper).
     """
     out = []
-    for i, (a, b) in enumerate(zip(front[:-1], front[1:])):
+    for i, (a, b) in enumerate(zip(front[:-1], front[1:], strict=True)):
         dt = b.cycle_time - a.cycle_time
         out.append({"between": [i, i + 1], "cycle_time": [a.cycle_time, b.cycle_time],
                     "df": b.f - a.f, "dt": dt, "df_dt": (b.f - a.f) / dt})

@@ -27,12 +27,24 @@ import numpy as np
 
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.scenario import Scenario, to_toml
+from workcycle.sim.checks import validate
 from workcycle.sim.jsonio import dumps
-from workcycle.sim.pareto import (F_RESOLUTION, HIGH_MARGIN, LOW_MARGIN, POINT_EVALUATIONS, POINTS,
-                                  T_RESOLUTION, Found, SweepCap, at_cap, shortest_cycle, slopes, sweep)
+from workcycle.sim.pareto import (
+    F_RESOLUTION,
+    HIGH_MARGIN,
+    LOW_MARGIN,
+    POINT_EVALUATIONS,
+    POINTS,
+    T_RESOLUTION,
+    Found,
+    SweepCap,
+    at_cap,
+    shortest_cycle,
+    slopes,
+    sweep,
+)
 from workcycle.sim.plots import require_matplotlib, write_front_plot
 from workcycle.sim.recording_front import write_front_recording
-from workcycle.sim.checks import validate
 from workcycle.sim.rundir import RunFolder, run_stem, versions
 
 __all__ = ["FILES", "FrontPoint", "ParetoResult", "validate_front", "run"]

@@ -19,11 +19,11 @@ import numpy as np
 from workcycle.optimizer.objective import Problem
 from workcycle.optimizer.paper import PAPER_RESULT, PAPER_X
 from workcycle.optimizer.scenario import Scenario, load, to_toml
+from workcycle.sim.checks import validate
 from workcycle.sim.jobs import optimization_report, run_search
 from workcycle.sim.jsonio import dumps
 from workcycle.sim.plots import require_matplotlib, write_plots
 from workcycle.sim.recording import write_recording
-from workcycle.sim.checks import validate
 from workcycle.sim.rundir import RunFolder, run_stem, versions
 
 __all__ = ["Candidate", "RunResult", "candidates_from_history", "run", "is_paper_problem", "FILES"]

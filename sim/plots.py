@@ -30,8 +30,8 @@ import numpy as np
 
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import joint_positions
-from workcycle.optimizer.swarm import IterLog
 from workcycle.optimizer.scenario import Scenario
+from workcycle.optimizer.swarm import IterLog
 
 __all__ = ["write_plots", "write_front_plot", "FILES", "require_matplotlib"]
 

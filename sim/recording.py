@@ -83,8 +83,8 @@ import rerun.blueprint as rrb
 
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.names import X_NAMES
-from workcycle.optimizer.swarm import IterLog
 from workcycle.optimizer.scenario import Scenario
+from workcycle.optimizer.swarm import IterLog
 from workcycle.sim.palette import BLUE, GREEN, GREY, JOINT_COLORS, ORANGE, PURPLE, RED, lighter
 from workcycle.sim.rerun_helpers import duration_column, log_series, rrd_file
 from workcycle.sim.rerun_helpers import time_series_view as ts

@@ -25,6 +25,7 @@ import dataclasses
 
 import mujoco
 import numpy as np
+
 from workcycle.optimizer.dynamics import (
     bias_forces,
     gravity_torque,

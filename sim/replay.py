@@ -51,6 +51,7 @@ import math
 
 import mujoco
 import numpy as np
+
 from workcycle.optimizer.dynamics import inverse_dynamics
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector

@@ -12,6 +12,7 @@ import dataclasses
 import math
 
 import numpy as np
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.scenario import Scenario
 

@@ -47,7 +47,8 @@ def format_optimization(sc: Scenario, rep: dict) -> str:
         "x = " + ",".join(f"{a:.6g}" for a in x) + f"   ({x_form(len(x))} [rad/s, s])",
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
         "peak |M| / limit [N·m]: " + "   ".join(
-            f"M{i + 1} {p:.4f} / {lim:g}" for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"]))),
+            f"M{i + 1} {p:.4f} / {lim:g}"
+            for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"], strict=True))),
         verdict_line(rep),
     ]
     return "\n".join(lines)

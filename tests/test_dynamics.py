@@ -5,6 +5,7 @@ The comparison with MuJoCo's mj_inverse lives in test_regress.py.
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.dynamics import (
     bias_forces,
     gravity_torque,
@@ -66,7 +67,7 @@ def test_kinetic_energy_from_first_principles():
             d3 = (pts[3] - pts[2]) / l3
             return [pts[1] + r2 * d2, pts[2] + r3 * d3, pts[3]]
 
-        vel = [(a - b) / (2 * h) for a, b in zip(points(q + h * qd), points(q - h * qd))]
+        vel = [(a - b) / (2 * h) for a, b in zip(points(q + h * qd), points(q - h * qd), strict=True)]
         t = 0.5 * (m2 * vel[0] @ vel[0] + m3 * vel[1] @ vel[1] + arm.payload * vel[2] @ vel[2])
         t += 0.5 * arm.inertia[0][2] * qd[0] ** 2
         for th, w_plane, J in ((q[1], qd[1], arm.inertia[1]), (q[1] + q[2], qd[1] + qd[2], arm.inertia[2])):

@@ -6,6 +6,7 @@ import dm_env
 import numpy as np
 import pytest
 from dm_control.rl.control import PhysicsError
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.scenario import load, loads
 from workcycle.sim.env import environment

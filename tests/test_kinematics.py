@@ -2,6 +2,7 @@ import math
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import (
     UnreachableError,

@@ -9,6 +9,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.params import PAPER_ARM, ArmParams

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.dynamics import inverse_dynamics
 from workcycle.optimizer.objective import CONSTRAINTS_FREE
 from workcycle.optimizer.profile import (

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.dynamics import inverse_dynamics
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
@@ -222,6 +223,7 @@ def test_kernel_cache_entries_follow_the_sources_they_inline():
     from pathlib import Path
 
     import numba
+
     from workcycle.optimizer import dynamics, kernel, profile
 
     digest = hashlib.sha256(Path(profile.__file__).read_bytes()

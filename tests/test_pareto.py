@@ -68,7 +68,7 @@ def test_the_front_is_monotone(lowg):
     assert np.all(np.diff(t) > 0), t
     assert np.all(np.diff(f) < 0), f  # a longer cycle never costs more
     assert [p["index"] for p in front] == list(range(len(front)))
-    for s, a, b in zip(doc["slopes"], front[:-1], front[1:]):
+    for s, a, b in zip(doc["slopes"], front[:-1], front[1:], strict=True):
         assert s["df_dt"] == pytest.approx((b["f"] - a["f"]) / (b["cycle_time"] - a["cycle_time"]))
         assert s["df_dt"] < 0
 

@@ -119,7 +119,8 @@ def test_bad_scenario_exit_2_and_no_folder(tmp_path, text, message):
 
 def test_missing_scenario_file_exit_2(tmp_path):
     code, stdout, stderr = run_cli("run", tmp_path / "nope.toml", "--out", tmp_path / "runs")
-    assert (code, stdout) == (2, "") and stderr == f"workcycle: error: scenario: no such file {str(tmp_path / 'nope.toml')!r}\n"
+    assert (code, stdout) == (2, "")
+    assert stderr == f"workcycle: error: scenario: no such file {str(tmp_path / 'nope.toml')!r}\n"
     assert not (tmp_path / "runs").exists()
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.profile import phase, scurve, timing
 
@@ -52,7 +53,7 @@ def test_continuous_at_every_breakpoint():
         acc = np.max(x[:3] / (TA + TZ))
         jerk = np.max(x[:3] / (TA * (TA + TZ)))
         bounds = [2 * _CONT_EPS * r + _ROUNDOFF for r in (v, acc, jerk)]
-        for a, b, bound in zip(lo, hi, bounds):
+        for a, b, bound in zip(lo, hi, bounds, strict=True):
             assert np.max(np.abs(a - b)) <= bound
 
 
@@ -113,5 +114,5 @@ def test_batched_equals_one_at_a_time():
     t = np.linspace(0, 9, 301)
     batch = scurve(t, X, Q_A, S, TA, TZ)
     for i, x in enumerate(X):
-        for a, b in zip(batch, scurve(t, x, Q_A, S, TA, TZ)):
+        for a, b in zip(batch, scurve(t, x, Q_A, S, TA, TZ), strict=True):
             np.testing.assert_array_equal(a[i], b)

@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.paper_swarm import PaperSettings, paper_pso
 from workcycle.optimizer.restart_search import DefaultSettings, default_pso
@@ -159,7 +160,7 @@ def test_history_and_stop_reasons():
     assert r.status is Status.ITERATIONS and r.iterations == 12 and r.evaluations == 120
     assert [h.iteration for h in r.history] == list(range(1, 13))
     assert [h.evaluations for h in r.history] == list(range(10, 121, 10))
-    assert all(b.best_f <= a.best_f for a, b in zip(r.history, r.history[1:]))  # no penalty
+    assert all(b.best_f <= a.best_f for a, b in zip(r.history, r.history[1:], strict=False))  # no penalty
     r = paper_pso(sphere, *BOX5, np.random.default_rng(0),
                   PaperSettings(particles=10, iterations=50, max_evaluations=55))
     assert r.status is Status.EVALUATIONS and r.evaluations == 50

@@ -9,8 +9,8 @@ from rerun.chunk import RrdReader
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize
-from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, write_recording
 from workcycle.sim.checks import validate
+from workcycle.sim.recording import ARM_FRAME_PERIOD, arm_frame_indices, write_recording
 from workcycle.sim.rerun_helpers import APPLICATION_ID, time_nanos
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;

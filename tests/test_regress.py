@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.scenario import load

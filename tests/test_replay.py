@@ -8,6 +8,7 @@ import json
 import mujoco
 import numpy as np
 import pytest
+
 from workcycle.optimizer.dynamics import inverse_dynamics
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.paper import PAPER_X

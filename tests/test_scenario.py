@@ -1,10 +1,9 @@
 """Scenario files: the paper's default, Cartesian points, and every kind of bad input."""
 
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.paper import PAPER_X
 from workcycle.optimizer.params import PAPER_ARM
 from workcycle.optimizer.scenario import (
@@ -112,21 +111,15 @@ def test_missing_file():
         load("nope.toml")
 
 
-def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True, cwd=cwd)
-
-
 X_PAPER = ",".join(map(str, PAPER_X))
 
 
 @pytest.mark.parametrize("text,message", [b for b in BAD if b[1] is not None][:6])
-def test_cli_bad_scenario_exit_2_one_line(tmp_path, text, message):
+def test_cli_bad_scenario_exit_2_one_line(cli, tmp_path, monkeypatch, text, message):
     f = tmp_path / "bad.toml"
     f.write_text(text)
-    r = _cli("evaluate", str(f), "--x", X_PAPER, cwd=tmp_path)
-    assert r.returncode == 2
-    assert r.stderr == f"workcycle: error: {message}\n"
-    assert r.stdout == ""
+    monkeypatch.chdir(tmp_path)
+    assert cli("evaluate", f, "--x", X_PAPER) == (2, "", f"workcycle: error: {message}\n")
     assert list(tmp_path.iterdir()) == [f]  # nothing written
 
 
@@ -137,9 +130,9 @@ def test_cli_bad_scenario_exit_2_one_line(tmp_path, text, message):
     (["evaluate", "missing.toml", "--x", X_PAPER], "scenario: no such file 'missing.toml'"),
     (["evaluate"], "the following arguments are required: --x"),
 ])
-def test_cli_bad_arguments_exit_2(tmp_path, args, message):
-    r = _cli(*args, cwd=tmp_path)
-    assert (r.returncode, r.stderr) == (2, f"workcycle: error: {message}\n")
+def test_cli_bad_arguments_exit_2(cli, tmp_path, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    assert cli(*args) == (2, "", f"workcycle: error: {message}\n")
 
 
 def test_paper_file_is_the_schema_defaults():

@@ -4,6 +4,7 @@ import math
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from workcycle.optimizer.scenario import FIELDS, Scenario, ScenarioError, loads, to_toml
 
 scalars = st.one_of(
@@ -21,7 +22,8 @@ values = st.one_of(
                            "reach": st.sampled_from([1, -1, 0]), "elbow": st.sampled_from([1, -1, 2])}),
 )
 known = [(s, k) for s, fields in FIELDS.items() for k in fields if k != "mjcf"]
-entries = st.lists(st.one_of(st.sampled_from(known), st.tuples(st.sampled_from(list(FIELDS)), st.text(min_size=1, max_size=6))),
+entries = st.lists(st.one_of(st.sampled_from(known),
+                             st.tuples(st.sampled_from(list(FIELDS)), st.text(min_size=1, max_size=6))),
                    max_size=6)
 
 
@@ -42,7 +44,8 @@ def _toml_value(v):
 def test_loader_never_raises_anything_else(keys, data):
     tables: dict[str, dict] = {}
     for section, key in keys:
-        tables.setdefault(section, {})['"' + key.replace('"', "") + '"' if not key.isidentifier() else key] = data.draw(values)
+        name = '"' + key.replace('"', "") + '"' if not key.isidentifier() else key
+        tables.setdefault(section, {})[name] = data.draw(values)
     lines = [f"{k} = {_toml_value(v)}" for k, v in tables.get("", {}).items()]
     for section, kv in tables.items():
         if section:

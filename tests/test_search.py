@@ -1,11 +1,10 @@
 """The work-cycle search on the paper's scenario: quality target, paper reproduction, CLI."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+
 from workcycle.optimizer.paper import PAPER_CYCLE_TIME, PAPER_F
 from workcycle.optimizer.scenario import load
 from workcycle.optimizer.search import optimize, slack_map, synchronised_seeds
@@ -63,13 +62,11 @@ def test_synchronised_seeds_start_together_and_end_together(scenario):
     np.testing.assert_allclose(ends, ev.cycle_time[:, None] * np.ones(3), rtol=1e-12)
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *args], capture_output=True, text=True)
-
-
-def test_optimize_cli_json_is_reproducible():
-    a = _cli("optimize", "--json", "--seed", "3")
-    b = _cli("optimize", "--json", "--seed", "3")
+@pytest.mark.slow
+def test_optimize_cli_json_is_reproducible(cli_process):
+    """Two fresh processes give the same search, to the last bit."""
+    a = cli_process("optimize", "--json", "--seed", "3")
+    b = cli_process("optimize", "--json", "--seed", "3")
     assert a.returncode == 0 and a.stderr == ""  # no progress bar when not on a terminal
     da, db = json.loads(a.stdout), json.loads(b.stdout)
     for key in ("x", "f", "cycle_time", "peak_torque", "feasible", "evaluations", "seed", "algorithm", "history"):
@@ -79,15 +76,21 @@ def test_optimize_cli_json_is_reproducible():
     assert da["history"][-1]["evaluations"] == da["evaluations"]
 
 
-def test_optimize_cli_text_and_bad_options():
-    r = _cli("optimize", "--algorithm", "paper", "--particles", "20", "--iterations", "5", "--seed", "0")
-    assert r.returncode in (0, 1)
-    assert "algorithm paper, seed 0: 100 evaluations" in r.stdout
-    assert "verdict:" in r.stdout
-    r = _cli("optimize", "--algorithm", "cma")
-    assert r.returncode == 2
-    assert r.stderr.startswith("workcycle: error: argument --algorithm: invalid choice: 'cma'")
-    assert r.stderr.count("\n") == 1
+def test_optimize_cli_text_and_bad_options(cli, paper_scenario):
+    argv = ("optimize", "--algorithm", "paper", "--particles", "20", "--iterations", "5", "--seed", "0")
+    code, stdout, _ = cli(*argv)
+    res = optimize(paper_scenario.problem, np.random.default_rng(0), "paper", particles=20, iterations=5,
+                   search=paper_scenario.search)
+    ev = paper_scenario.problem.evaluate(res.x, refine="all")
+    feasible = bool(ev.feasible[0])
+    assert code == (0 if feasible else 1)  # the exit status is the analytic verdict
+    assert "algorithm paper, seed 0: 100 evaluations" in stdout
+    assert ("verdict: feasible" in stdout) == feasible
+    assert f"f = {ev.f[0]:.3f}" in stdout
+    code, stdout, stderr = cli("optimize", "--algorithm", "cma")
+    assert (code, stdout) == (2, "")
+    assert stderr.startswith("workcycle: error: argument --algorithm: invalid choice: 'cma'")
+    assert stderr.count("\n") == 1
 
 
 _FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the shape free
