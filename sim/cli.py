@@ -10,6 +10,8 @@ Exit status:
 * 1: a failing verdict (no candidate validates, infeasible, beyond tolerance);
 * 2: bad input: one line on stderr, ``workcycle: error: <field>: <reason>``, no traceback, and
   nothing written;
+* 3: the environment failed: a file could not be written or did not read back (disk full,
+  file-size limit, permission); one line naming the path and the reason, and no run folder;
 * 70: a bug: an unexpected exception, shown with its traceback;
 * 130: interrupted (Ctrl-C); 128 + N: terminated by signal N.
 """
@@ -17,6 +19,7 @@ Exit status:
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
 import signal
@@ -33,10 +36,10 @@ from workcycle.sim.jsonio import dumps
 from workcycle.sim.pareto import POINTS
 from workcycle.sim.regress import MASS_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
 from workcycle.sim.robustness import PerturbationRanges, robustness
-from workcycle.sim.rundir import remove_staging
+from workcycle.sim.rundir import OutputError, remove_staging
 from workcycle.sim.validation_text import format_regression, format_robustness, format_validation
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 70, 130
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 3, 70, 130
 
 #: Help of every command's scenario argument.
 SCENARIO_HELP = "scenario TOML, or the name of a shipped one (workcycle scenarios); default: paper"
@@ -330,6 +333,14 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader went away (e.g. `| head`)
         sys.stderr.close()
         return EXIT_OK
+    except OutputError as e:
+        print(f"workcycle: error: {e.path}: {e.reason}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
+    except OSError as e:  # a write failed: disk full, file-size limit, permission
+        where = e.filename if e.filename is not None else "output"
+        code = errno.errorcode.get(e.errno, str(e.errno)) if e.errno is not None else "?"
+        print(f"workcycle: error: {where}: {e.strerror or e} ({code})", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     except Exception:  # a bug: never reported as bad input
         traceback.print_exc()
         print("workcycle: internal error: the traceback above is a bug; please report it",

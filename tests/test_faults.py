@@ -1,0 +1,209 @@
+"""Faults while a run writes its folder: a file-size limit, a full disk, signals, a killed run.
+
+Each must leave no folder (or a complete one), print one line, and exit with the status a CI
+gate can act on: 3 for the environment, 130 for Ctrl-C, 143 for SIGTERM.
+"""
+
+import json
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rerun as rr
+
+from workcycle.sim.rundir import OutputError, RunFolder, remove_orphans, verify_folder
+
+# A run's recording is about 4.7 MB: a 2 MB file-size limit cuts it short.
+_FILE_SIZE_LIMIT = 2_000_000  # [bytes]
+# A tmpfs that holds the staging folder and scenario.toml but not the recording.
+_SMALL_DISK = "200k"
+# Longest wait for a run to reach its search [s].
+_START_TIMEOUT = 120
+# After this long a started process is importing its modules, past interpreter start-up [s].
+_IMPORTING = 0.5
+STEM = "20260101T000000Z-paper-s1"
+
+
+def _start(*argv, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.entry", *map(str, argv)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+def _wait_staged(p: subprocess.Popen, out: Path) -> None:
+    deadline = time.monotonic() + _START_TIMEOUT
+    while not (out.is_dir() and any(out.iterdir())):
+        assert p.poll() is None and time.monotonic() < deadline, "the run never reached its search"
+        time.sleep(0.01)
+
+
+def _tiny_recording(path: Path) -> None:
+    rec = rr.RecordingStream("workcycle-test")
+    rec.save(path)
+    rec.log("x", rr.Scalars(1.0))
+    rec.disconnect()
+
+
+# -- the read-back ----------------------------------------------------------------------------
+def test_a_complete_folder_verifies(tmp_path):
+    (tmp_path / "result.json").write_text('{"x": 1}')
+    (tmp_path / "scenario.toml").write_text('name = "a"\n')
+    _tiny_recording(tmp_path / "recording.rrd")
+    verify_folder(tmp_path)
+
+
+@pytest.mark.parametrize("name,content,reason", [
+    ("result.json", '{"x": [1, 2', "does not read back"),
+    ("scenario.toml", 'name = "a', "does not read back"),
+    ("fig.png", b"\x89PNG\r\n\x1a\n" + b"\0" * 64, "cut short"),
+    ("result.json", "", "empty"),
+])
+def test_a_damaged_file_is_named(tmp_path, name, content, reason):
+    p = tmp_path / name
+    p.write_bytes(content if isinstance(content, bytes) else content.encode())
+    with pytest.raises(OutputError, match=reason) as e:
+        verify_folder(tmp_path)
+    assert e.value.path == p
+
+
+def test_a_truncated_recording_is_caught(tmp_path):
+    full = tmp_path / "full.rrd"
+    _tiny_recording(full)
+    data = full.read_bytes()
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "recording.rrd").write_bytes(data[: len(data) * 2 // 3])
+    with pytest.raises(OutputError, match="recording"):
+        verify_folder(folder)
+
+
+def test_publish_refuses_a_damaged_folder_and_leaves_nothing(tmp_path):
+    with pytest.raises(OutputError) as e:
+        with RunFolder(tmp_path, STEM) as rf:
+            (rf.path / "result.json").write_text("{")
+            rf.publish()
+    assert e.value.path == tmp_path / STEM / "result.json"  # named as the user would find it
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- staging folders of killed runs -----------------------------------------------------------
+def test_orphans_are_removed_and_live_runs_kept(tmp_path):
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        orphan = tmp_path / f".tmp-{STEM}-p{gone.pid}-0123abcd"
+        running = tmp_path / f".tmp-{STEM}-p{live.pid}-0123abcd"
+        other = tmp_path / ".tmp-not-ours"
+        for d in (orphan, running, other):
+            d.mkdir()
+        assert remove_orphans(tmp_path) == [orphan]
+        assert sorted(p.name for p in tmp_path.iterdir()) == sorted([running.name, other.name])
+    finally:
+        live.kill()
+        live.wait()
+
+
+@pytest.mark.slow
+def test_a_killed_run_is_cleaned_by_the_next(tmp_path):
+    p = _start("run", "--out", tmp_path)
+    _wait_staged(p, tmp_path)
+    p.send_signal(signal.SIGKILL)
+    p.communicate(timeout=60)
+    (left,) = list(tmp_path.iterdir())
+    assert left.name.startswith(".tmp-")
+    with RunFolder(tmp_path, STEM) as rf:
+        assert [q.name for q in tmp_path.iterdir()] == [rf.path.name]
+
+
+# -- the whole run under faults ---------------------------------------------------------------
+def _limit_file_size():
+    resource.setrlimit(resource.RLIMIT_FSIZE, (_FILE_SIZE_LIMIT, _FILE_SIZE_LIMIT))
+
+
+@pytest.mark.slow
+def test_a_file_size_limit_fails_with_status_3_and_no_folder(tmp_path):
+    out = tmp_path / "out"
+    p = _start("run", "--out", out, preexec_fn=_limit_file_size)
+    stdout, stderr = p.communicate(timeout=600)
+    assert p.returncode == 3, stderr
+    assert stderr.count("\n") == 1 and "recording.rrd: the recording is cut short" in stderr
+    assert "Traceback" not in stderr and stdout == ""
+    assert list(out.iterdir()) == []
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    mount = tmp_path / "small"
+    mount.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={_SMALL_DISK}", "tmpfs", str(mount)],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.strip() or 'not permitted'})")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=True)
+
+
+@pytest.mark.slow
+def test_a_full_disk_fails_with_status_3_naming_the_folder(small_disk):
+    out = small_disk / "out"
+    p = _start("run", "--out", out)
+    stdout, stderr = p.communicate(timeout=600)
+    assert p.returncode == 3, stderr
+    assert stderr.startswith(f"workcycle: error: {out}/") and stderr.endswith("(ENOSPC)\n")
+    assert stderr.count("\n") == 1 and stdout == ""
+    assert list(out.iterdir()) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig,code,line", [(signal.SIGINT, 130, "workcycle: interrupted\n"),
+                                           (signal.SIGTERM, 143, "workcycle: terminated\n")])
+@pytest.mark.parametrize("moment", ["importing", "searching"])
+def test_a_signal_at_any_moment_is_one_line_and_no_folder(tmp_path, sig, code, line, moment):
+    out = tmp_path / "out"
+    p = _start("run", "--out", out)
+    if moment == "importing":
+        time.sleep(_IMPORTING)
+    else:
+        _wait_staged(p, out)
+    p.send_signal(sig)
+    stdout, stderr = p.communicate(timeout=60)
+    assert (p.returncode, stderr, stdout) == (code, line, "")
+    assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_an_unwritable_out_is_bad_input(tmp_path, cli):
+    target = tmp_path / "file"
+    target.write_text("x")
+    code, stdout, stderr = cli("run", "--out", target / "runs")
+    assert (code, stdout) == (2, "") and stderr.startswith("workcycle: error: --out: cannot create")
+
+
+def test_the_result_of_a_run_reads_back(tmp_path, cli):
+    """The published folder passed its own read-back: every file parses."""
+    code, stdout, _ = cli("run", "--out", tmp_path, "--json")
+    assert code == 0
+    folder = Path(json.loads(stdout)["folder"])
+    verify_folder(folder)
+    shutil.rmtree(folder)
+
+
+def test_os_error_text_names_errno(tmp_path, monkeypatch, cli):
+    """Any OSError while writing is the environment's failure: status 3 and its errno name."""
+    from workcycle.sim import pipeline
+
+    def full(*a, **k):
+        raise OSError(28, os.strerror(28))
+
+    monkeypatch.setattr(pipeline, "write_recording", full)
+    code, stdout, stderr = cli("run", "--out", tmp_path)
+    assert (code, stdout) == (3, "")
+    assert stderr.endswith(": No space left on device (ENOSPC)\n") and stderr.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
