@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.scenario import Scenario, to_toml
+from workcycle.optimizer.scenario import Scenario
+from workcycle.sim.bundle import write_scenario
 from workcycle.sim.checks import validate
 from workcycle.sim.jsonio import dumps
 from workcycle.sim.pareto import (
@@ -147,7 +148,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
         t_validate = time.perf_counter() - t0
         t_fast = shortest_cycle(sc.problem)
         caps = [r.cap for r in rows]
-        (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
+        mjcf_files = write_scenario(tmp, sc)
         t0 = time.perf_counter()
         write_front_recording(tmp / FILES["recording"], sc, front, rows, slopes(front), t_fast)
         t_record = time.perf_counter() - t0
@@ -180,6 +181,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
             "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
                           "plots": t_plots, "total": time.perf_counter() - t_start},
             "versions": versions(),
+            "mjcf_files": mjcf_files,
             "reasons": [f"front point {p.index}: {r}" for p in front for r in p.reasons]
             or ([] if front else ["no search found a feasible cycle"]),
         }

@@ -18,7 +18,8 @@ import numpy as np
 
 from workcycle.optimizer.objective import Problem
 from workcycle.optimizer.paper import PAPER_RESULT, PAPER_X
-from workcycle.optimizer.scenario import Scenario, load, to_toml
+from workcycle.optimizer.scenario import Scenario, load
+from workcycle.sim.bundle import write_scenario
 from workcycle.sim.checks import validate
 from workcycle.sim.jobs import optimization_report, run_search
 from workcycle.sim.jsonio import dumps
@@ -181,7 +182,7 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
 
     replayed = [c for c in cands if c.report is not None]
     shown = chosen or (min(replayed, key=lambda c: c.f) if replayed else None)
-    (tmp / FILES["scenario"]).write_text(to_toml(sc.resolved), encoding="utf-8")
+    mjcf_files = write_scenario(tmp, sc)
     t0 = time.perf_counter()
     if shown is not None:
         write_recording(tmp / FILES["recording"], sc, shown.report.replay, res.history,
@@ -208,6 +209,7 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
         "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
                       "plots": t_plots, "total": time.perf_counter() - t_start},
         "versions": versions(),
+        "mjcf_files": mjcf_files,
         "reasons": [] if chosen else
         (["the search found no feasible cycle"] if not any(c.feasible for c in cands) else [])
         + [f"candidate {c.index}: {r}" for c in cands for r in c.reasons],

@@ -28,6 +28,7 @@ import secrets
 import shutil
 import tomllib
 import warnings
+import xml.etree.ElementTree as ET
 from importlib import metadata
 from pathlib import Path
 
@@ -69,7 +70,7 @@ def _verify_rrd(path: Path) -> None:
 def verify_folder(folder: Path) -> None:
     """Read back every file of a run folder before it is published.
 
-    JSON and TOML files must parse, recordings (.rrd) must have their footer and data, PNG
+    JSON, TOML and XML files must parse, recordings (.rrd) must have their footer and data, PNG
     files must end with their IEND chunk, and no file may be empty.
 
     Raises:
@@ -85,7 +86,9 @@ def verify_folder(folder: Path) -> None:
                 json.loads(path.read_text(encoding="utf-8"))
             elif path.suffix == ".toml":
                 tomllib.loads(path.read_text(encoding="utf-8"))
-        except (ValueError, UnicodeDecodeError) as e:
+            elif path.suffix == ".xml":
+                ET.parse(path)
+        except (ValueError, UnicodeDecodeError, ET.ParseError) as e:
             raise OutputError(path, f"the file does not read back: {e}") from None
         if path.suffix == ".rrd":
             _verify_rrd(path)

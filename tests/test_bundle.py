@@ -1,0 +1,76 @@
+"""A run folder of an MJCF scenario carries its MJCF, so its verdict reproduces from the folder."""
+
+import hashlib
+import json
+import shutil
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from workcycle.sim.bundle import mjcf_files, write_scenario
+from workcycle.sim.jobs import load_scenario
+from workcycle.sim.mjcf import ARM_XML
+
+# A payload sphere of 0.5 m radius reaches the floor at A (the end effector is 0.4 m high):
+# geometry the arm's numbers do not show, which only the MJCF's replay sees.
+_BIG_PAYLOAD = ('<geom name="payload_collision" class="collision" type="sphere" size="0.04"/>',
+                '<geom name="payload_collision" class="collision" type="sphere" size="0.5"/>')
+_SCENARIO = '[robot]\nmjcf = "{mjcf}"\n[search]\nmax_evaluations = 2000\n[validation]\nfail_on_contact = true\n'
+
+
+def _sha(p: Path) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+@pytest.fixture
+def big_payload(tmp_path):
+    cell = tmp_path / "cell"
+    cell.mkdir()
+    text = ARM_XML.read_text(encoding="utf-8")
+    assert _BIG_PAYLOAD[0] in text
+    (cell / "arm.xml").write_text(text.replace(*_BIG_PAYLOAD), encoding="utf-8")
+    sc = cell / "cell.toml"
+    sc.write_text(_SCENARIO.format(mjcf="arm.xml"), encoding="utf-8")
+    return sc
+
+
+def test_the_run_folder_reproduces_an_mjcf_verdict(big_payload, tmp_path, cli):
+    code, stdout, stderr = cli("run", big_payload, "--out", tmp_path / "runs", "--json")
+    assert code == 1, stderr
+    doc = json.loads(stdout)
+    assert doc["validation"]["first_failure"] == "contact"
+    folder = Path(doc["folder"])
+    (copy,) = doc["mjcf_files"]
+    assert copy["copy"] == "robot/arm.xml" and copy["sha256"] == _sha(big_payload.parent / "arm.xml")
+    assert tomllib.loads((folder / "scenario.toml").read_text())["robot"] == {
+        "mjcf": "robot/arm.xml", "payload": 2.0}
+    # moved away from the original MJCF, the folder alone gives the same verdict
+    moved = shutil.move(folder, tmp_path / "moved")
+    shutil.rmtree(big_payload.parent)
+    x = ",".join(repr(v) for v in doc["validation"]["x"])
+    code, stdout, _ = cli("validate", Path(moved) / "scenario.toml", "--x", x, "--json")
+    assert code == 1
+    assert json.loads(stdout)["first_failure"] == "contact"
+
+
+def test_includes_are_copied_with_their_layout(tmp_path):
+    cell = tmp_path / "cell"
+    (cell / "parts").mkdir(parents=True)
+    text = ARM_XML.read_text(encoding="utf-8")
+    head, rest = text.split("<default>\n", 1)
+    defaults, tail = rest.split("\n  </default>\n", 1)  # the outer <default> block
+    (cell / "parts" / "defaults.xml").write_text(f"<mujoco><default>\n{defaults}\n</default></mujoco>",
+                                                 encoding="utf-8")
+    (cell / "arm.xml").write_text(f'{head}<include file="parts/defaults.xml"/>{tail}', encoding="utf-8")
+    sc_file = cell / "cell.toml"
+    sc_file.write_text(_SCENARIO.format(mjcf="arm.xml"), encoding="utf-8")
+    assert mjcf_files(cell / "arm.xml") == [(cell / "arm.xml").resolve(), (cell / "parts/defaults.xml").resolve()]
+    out = tmp_path / "run"
+    out.mkdir()
+    copies = write_scenario(out, load_scenario(sc_file))
+    assert [c["copy"] for c in copies] == ["robot/arm.xml", "robot/parts/defaults.xml"]
+    assert _sha(out / "robot/parts/defaults.xml") == _sha(cell / "parts/defaults.xml")
+    shutil.rmtree(cell)
+    again = load_scenario(out / "scenario.toml")
+    assert again.mjcf == (out / "robot/arm.xml").resolve()
