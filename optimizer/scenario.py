@@ -8,14 +8,17 @@ Every field has a type, a range, a unit and a default (the paper's scenario); th
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import tomllib
+import unicodedata
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError, ScenarioError
+from .files import MAX_MJCF_BYTES, MAX_SCENARIO_BYTES, check_file, read_text
 from .kinematics import UnreachableError, inverse_kinematics
 from .objective import Problem
 from .params import ArmParams
@@ -24,6 +27,7 @@ from .schema import FIELDS, SEED_MAX, SearchSettings, ValidationSettings, check_
 __all__ = [
     "ASSETS",
     "DEFAULT_SCENARIO",
+    "FINGERPRINT_SECTIONS",
     "FIELDS",
     "SEED_MAX",
     "ArmLoader",
@@ -34,6 +38,7 @@ __all__ = [
     "load",
     "loads",
     "resolve_path",
+    "fingerprint",
     "shipped_scenarios",
     "to_toml",
 ]
@@ -65,8 +70,6 @@ def resolve_path(path: str | Path | None) -> Path:
     return p
 
 
-#: Largest scenario file read.
-MAX_FILE_BYTES = 1 << 20
 #: Most integration samples one cycle may need (limits.cycle_time / objective.dt).
 MAX_SAMPLES = 200_000
 #: Most MuJoCo steps one replay may need ((2·cycle_time + settle_time) / validation.timestep).
@@ -97,6 +100,37 @@ class Scenario:
     resolved: dict
 
 
+#: Longest scenario name [characters]; it becomes part of run folder names.
+MAX_NAME = 64
+
+#: Unicode categories a name must not hold: controls (C0, C1, DEL), format characters (such as
+#: the bidirectional overrides, which reorder what a terminal shows) and line or paragraph
+#: separators. Printed raw, they could rewrite the terminal or hide text.
+_UNPRINTABLE = ("Cc", "Cf", "Zl", "Zp")
+#: The controls a description may hold (it is free text, possibly several lines).
+_DESCRIPTION_CONTROLS = "\t\n\r"
+
+
+def one_line(text: str) -> str:
+    """text on one line: its non-blank lines joined by "; "."""
+    return "; ".join(part.strip() for part in text.splitlines() if part.strip())
+
+
+def _check_text(name: str, description: str) -> None:
+    """The name: at most MAX_NAME characters, all printable; the description: no controls but
+    tabs and line breaks."""
+    if len(name) > MAX_NAME:
+        raise ScenarioError("name", f"at most {MAX_NAME} characters, got {len(name)}")
+    for i, ch in enumerate(name):
+        if unicodedata.category(ch) in _UNPRINTABLE:
+            raise ScenarioError("name", f"must hold printable characters only, got {ch!r} at "
+                                f"position {i + 1}")
+    for i, ch in enumerate(description):
+        if unicodedata.category(ch) == "Cc" and ch not in _DESCRIPTION_CONTROLS:
+            raise ScenarioError("description", f"must not hold control characters, got {ch!r} at "
+                                f"position {i + 1}")
+
+
 def _resolve_point(where: str, spec: dict, arm: ArmParams) -> np.ndarray:
     """(3,) joint angles of a task point [rad]; an unreachable point names ``where``."""
     if "joints" in spec:
@@ -121,14 +155,12 @@ def _mjcf_path(robot: dict, given: set, source: Path | None) -> Path:
     base = source.parent if source else Path.cwd()
     try:
         mjcf = (base / robot["mjcf"]).resolve()
-        exists, is_dir = mjcf.is_file(), mjcf.is_dir()
     except (ValueError, OSError):
         raise ScenarioError("robot.mjcf", f"not a usable path {robot['mjcf']!r}") from None
-    if is_dir:
-        raise ScenarioError("robot.mjcf", f"{str(mjcf)!r} is a folder, not a file")
-    if not exists:
-        raise ScenarioError("robot.mjcf", f"no such file {str(mjcf)!r}")
-    return mjcf
+    try:
+        return check_file(mjcf, "robot.mjcf", MAX_MJCF_BYTES)
+    except InputError as e:
+        raise ScenarioError(e.field, e.reason) from None
 
 
 def _arm_from_file(t: dict, given: set, mjcf: Path, arm_from_mjcf: ArmLoader | None) -> ArmParams:
@@ -251,9 +283,12 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(where, f"not valid TOML: {e}") from None
+    except ValueError as e:  # an integer of more than 4300 digits
+        raise ScenarioError(where, f"not valid TOML: {one_line(str(e))[:120]}") from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise ScenarioError(where, "not valid TOML: nested too deeply") from None
     t, given = check_tables(data)
-    if len(t[""]["name"]) > 64:
-        raise ScenarioError("name", f"at most 64 characters, got {len(t['']['name'])}")
+    _check_text(t[""]["name"], t[""]["description"])
     arm, mjcf = _arm(t, given, source, arm_from_mjcf)
     q_a = _resolve_point("task.start", t["task"]["start"], arm)
     q_b = _resolve_point("task.end", t["task"]["end"], arm)
@@ -277,24 +312,16 @@ def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None
 
 def load(path: str | Path | None = None, arm_from_mjcf: ArmLoader | None = None) -> Scenario:
     """Load a scenario file; None loads the paper's scenario, and a bare name a shipped one
-    (:func:`resolve_path`)."""
+    (:func:`resolve_path`). The file is read through the one file guard
+    (:func:`workcycle.optimizer.files.read_text`)."""
     p = resolve_path(path)
     try:
-        if p.exists() and not p.is_dir() and not p.is_file():
-            raise ScenarioError("scenario", f"{str(p)!r} is not a regular file")
-        if p.is_file() and p.stat().st_size > MAX_FILE_BYTES:
-            raise ScenarioError("scenario", f"{str(p)!r} is larger than {MAX_FILE_BYTES // 1024} KiB")
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        hint = (f" (shipped scenarios: {', '.join(shipped_scenarios())})"
-                if p.name == str(path) and not p.suffix else "")
-        raise ScenarioError("scenario", f"no such file {str(p)!r}{hint}") from None
-    except IsADirectoryError:
-        raise ScenarioError("scenario", f"{str(p)!r} is a folder, not a file") from None
-    except UnicodeDecodeError:
-        raise ScenarioError("scenario", f"{str(p)!r} is not UTF-8 text") from None
-    except OSError as e:
-        raise ScenarioError("scenario", f"cannot read {str(p)!r}: {e.strerror}") from None
+        text = read_text(p, "scenario", MAX_SCENARIO_BYTES)
+    except InputError as e:
+        reason = e.reason
+        if reason.startswith("no such file") and p.name == str(path) and not p.suffix:
+            reason += f" (shipped scenarios: {', '.join(shipped_scenarios())})"
+        raise ScenarioError(e.field, reason) from None
     return loads(text, source=p.resolve(), arm_from_mjcf=arm_from_mjcf)
 
 
@@ -329,3 +356,26 @@ def to_toml(resolved: dict) -> str:
             for kk, vv in v.items():
                 lines.append(f"{kk} = {_toml_value(vv)}")
     return "\n".join(lines) + "\n"
+
+
+#: The sections of the resolved table that a fingerprint covers: what defines the problem x
+#: solves and how its replay is checked. The name, description, seed and search settings say
+#: how an x was found or labelled, not what it is a solution of.
+FINGERPRINT_SECTIONS = ("robot", "task", "motion", "limits", "objective", "validation")
+
+
+def fingerprint(scenario: Scenario) -> str:
+    """The fingerprint of a scenario's resolved problem: the sha256 (64 hex digits) of the
+    canonical TOML (:func:`to_toml`) of its resolved sections FINGERPRINT_SECTIONS.
+
+    Two scenarios with the same fingerprint pose the same optimisation problem (the same arm
+    numbers, whether given in the file or read from an MJCF, the same task, motion, limits and
+    cost) and check a replay with the same settings, whatever order the file gave them in, so
+    an x found for one is a candidate of the other. An MJCF's geometry beyond the arm's
+    numbers (collision shapes) is not covered.
+    """
+    # Keys sorted, so that the order a file gives its fields in does not matter; robot.mjcf
+    # (where the arm's numbers came from) left out, since the numbers themselves are in.
+    table = {s: {k: v for k, v in sorted(scenario.resolved[s].items()) if (s, k) != ("robot", "mjcf")}
+             for s in FINGERPRINT_SECTIONS}
+    return hashlib.sha256(to_toml(table).encode("utf-8")).hexdigest()

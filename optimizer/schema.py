@@ -23,6 +23,7 @@ __all__ = [
     "Field",
     "SearchSettings",
     "ValidationSettings",
+    "check_number",
     "check_tables",
     "check_value",
     "default",
@@ -40,7 +41,8 @@ class Field:
 
     kind is one of float, int, bool, str, vec3 (a scalar or 3 numbers), vec3s (exactly 3),
     mat33, point (a task point) and models (one motion model or 3); lo, hi bound every number
-    (open where lo_open, hi_open), choices list the strings allowed.
+    (open where lo_open, hi_open), and every numeric field has both, finite; choices list the
+    strings allowed. allow_inf admits +inf beyond hi as well, where it means "no limit".
     """
 
     kind: str  # float, int, bool, str, vec3 (scalar or 3 numbers), mat33, vec3s (exactly 3)
@@ -96,7 +98,7 @@ FIELDS: dict[str, dict[str, Field]] = {
         "t_accel_max": Field("vec3", 0.5, "s", "largest free t_a", lo=0, lo_open=True, hi=10.0),
         "t_const_max": Field("vec3", 1.0, "s", "largest free t_z", lo=0, lo_open=True, hi=10.0),
         "max_jerk": Field("vec3", math.inf, "rad/s³", "jerk limit of a free shape (inf: none)",
-                          lo=0, lo_open=True, allow_inf=True),
+                          lo=0, lo_open=True, hi=1e12, allow_inf=True),
     },
     "limits": {
         "velocity": Field("vec3", 1.15, "rad/s", "v_max per joint", lo=0, lo_open=True, hi=1e3),
@@ -118,26 +120,36 @@ FIELDS: dict[str, dict[str, Field]] = {
         "max_evaluations": Field("int", 37_500, doc="evaluation budget of either search", lo=100, hi=10_000_000),
         "topology": Field("str", "global", doc="'global' or 'ring' (local best, paper only)",
                           choices=("global", "ring")),
-        "chi": Field("float", 0.8, doc="constriction factor χ (paper's search)", lo=0, lo_open=True),
-        "inertia": Field("float", 0.6, doc="inertia weight w (paper's search)", lo=0),
-        "c1": Field("float", 2.1, doc="cognitive coefficient (paper's search)", lo=0),
-        "c2": Field("float", 2.0, doc="social coefficient (paper's search)", lo=0),
-        "alpha": Field("float", 100.0, doc="penalty factor α (paper's search)", lo=0),
+        # The paper's search (swarm.velocity_step, paper_swarm.paper_pso) keeps its arithmetic
+        # finite under these bounds: a step moves a position by at most V_max (<= 1e3), so after
+        # 1e6 iterations |x| <= ~1e9 and a velocity update chi·(w·v + c·r·(p − x)) stays below
+        # ~1e13; the penalty α·n√n·Σσ is at most 1e9·1e9·σ. The swarm's first velocities are drawn
+        # from [−V_max, V_max], whose width must be a finite float. Typical values are χ, w < 1,
+        # c1 + c2 ≈ 4, so the bounds are far beyond any useful setting.
+        "chi": Field("float", 0.8, doc="constriction factor χ (paper's search)", lo=0, lo_open=True, hi=10.0),
+        "inertia": Field("float", 0.6, doc="inertia weight w (paper's search)", lo=0, hi=10.0),
+        "c1": Field("float", 2.1, doc="cognitive coefficient (paper's search)", lo=0, hi=100.0),
+        "c2": Field("float", 2.0, doc="social coefficient (paper's search)", lo=0, hi=100.0),
+        "alpha": Field("float", 100.0, doc="penalty factor α (paper's search)", lo=0, hi=1e9),
         "step_velocity": Field("float", 0.1, "rad/s", "V_max of the three velocities (paper's search)",
-                               lo=0, lo_open=True),
+                               lo=0, lo_open=True, hi=1e3),
         "step_time": Field("float", 0.5, "s", "V_max of the three start times (paper's search)",
-                           lo=0, lo_open=True),
+                           lo=0, lo_open=True, hi=600.0),
     },
     "validation": {
         "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=1e-5, hi=0.01),
         "kp": Field("vec3", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0, hi=1e9),
         "kd": Field("vec3", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0, hi=1e9),
-        "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0),
-        "max_final_error": Field("float", 1e-3, "m", "largest end-effector error at t_k", lo=0),
+        # The thresholds are only compared with; their bounds are beyond any arm's reach
+        # (lengths <= 100 m) and any torque limit (<= 1e9 N·m).
+        "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0,
+                                    hi=1e3),
+        "max_final_error": Field("float", 1e-3, "m", "largest end-effector error at t_k", lo=0, hi=1e3),
         "saturation_tolerance": Field("float", 0.05, "N·m",
-                                      "largest commanded excess over a limit that the drive may clip", lo=0),
+                                      "largest commanded excess over a limit that the drive may clip", lo=0,
+                                      hi=1e9),
         "max_torque_deviation": Field("float", 0.5, "N·m",
-                                      "largest applied minus analytic torque allowed", lo=0),
+                                      "largest applied minus analytic torque allowed", lo=0, hi=1e9),
         "fail_on_contact": Field("bool", False, doc="fail when the arm touches the floor or itself"),
         "settle_time": Field("float", 0.0, "s", "time simulated after t_k", lo=0, hi=60.0),
     },
@@ -193,13 +205,22 @@ def field_name(section: str, key: str) -> str:
     return f"{section}.{key}" if section else key
 
 
-def _number(where: str, value, f: Field, integer=False) -> float:
+def check_number(where: str, value, f: Field, integer: bool = False) -> float | int:
+    """One number checked against f's range (and to be an integer if ``integer``).
+
+    Raises:
+      ScenarioError: ``where``, when value is not a number, not finite (+inf passes where
+        f.allow_inf) or out of range.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(where, f"expected a number, got {type(value).__name__} {value!r}")
     if integer and not isinstance(value, int):
         raise ScenarioError(where, f"expected an integer, got {value!r}")
-    if math.isnan(value) or (not f.allow_inf and not math.isfinite(value)):
-        raise ScenarioError(where, f"must be finite, got {value!r}")
+    if isinstance(value, float):  # an int is finite, however large (and the range bounds it)
+        if math.isnan(value) or (math.isinf(value) and not (f.allow_inf and value > 0)):
+            raise ScenarioError(where, f"must be finite, got {value!r}")
+        if math.isinf(value):  # +inf where allowed: "no limit"
+            return value
     if f.lo is not None and (value < f.lo or (f.lo_open and value == f.lo)):
         op = ">" if f.lo_open else ">="
         raise ScenarioError(where, f"must be {op} {f.lo:g}, got {value!r}")
@@ -212,7 +233,7 @@ def _number(where: str, value, f: Field, integer=False) -> float:
 def _numbers(where: str, value, f: Field, n: int) -> list[float]:
     if not isinstance(value, list) or len(value) != n:
         raise ScenarioError(where, f"expected a list of {n} numbers, got {value!r}")
-    return [float(_number(f"{where}[{i}]", v, f)) for i, v in enumerate(value)]
+    return [float(check_number(f"{where}[{i}]", v, f)) for i, v in enumerate(value)]
 
 
 def _point(where: str, value) -> dict:
@@ -239,9 +260,9 @@ def _point(where: str, value) -> dict:
 def check_value(where: str, value, f: Field):
     """value checked against f and in its resolved form; ScenarioError names ``where``."""
     if f.kind == "float":
-        return float(_number(where, value, f))
+        return float(check_number(where, value, f))
     if f.kind == "int":
-        return int(_number(where, value, f, integer=True))
+        return int(check_number(where, value, f, integer=True))
     if f.kind == "bool":
         if not isinstance(value, bool):
             raise ScenarioError(where, f"expected true or false, got {value!r}")
@@ -255,7 +276,7 @@ def check_value(where: str, value, f: Field):
     if f.kind == "vec3":
         if isinstance(value, list):
             return _numbers(where, value, f, 3)
-        return [float(_number(where, value, f))] * 3
+        return [float(check_number(where, value, f))] * 3
     if f.kind == "vec3s":
         return _numbers(where, value, f, 3)
     if f.kind == "mat33":

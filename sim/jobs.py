@@ -17,17 +17,18 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from workcycle.optimizer import files
 from workcycle.optimizer import scenario as _scenario
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.names import x_form
 from workcycle.optimizer.scenario import Scenario
 from workcycle.optimizer.search import optimize
 
-__all__ = ["load_scenario", "parse_x", "read_result_x", "evaluation_report", "run_search",
-           "optimization_report", "MAX_RESULT_BYTES"]
+__all__ = ["load_scenario", "parse_x", "read_result", "read_result_x", "check_fingerprint",
+           "evaluation_report", "run_search", "optimization_report", "MAX_RESULT_BYTES"]
 
-#: Largest result file read by :func:`read_result_x` [bytes]; a run's result.json is ~1 MB.
-MAX_RESULT_BYTES = 64 * 1024 * 1024
+#: Largest result file read by :func:`read_result_x` [bytes] (the one file guard's cap).
+MAX_RESULT_BYTES = files.MAX_RESULT_BYTES
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
@@ -63,37 +64,60 @@ def _finite_number(v) -> bool:
         return False
 
 
-def read_result_x(path: str | Path, dim: int = 6, field: str = "result") -> np.ndarray:
-    """x from a JSON file with a key "x" (``workcycle optimize --json``, a run's result.json).
+def read_result(path: str | Path, dim: int = 6, field: str = "result") -> tuple[np.ndarray, str | None]:
+    """x and the scenario fingerprint from a JSON file with a key "x" (``workcycle optimize
+    --json``, a run's result.json), read through the one file guard
+    (:func:`workcycle.optimizer.files.read_text`).
 
+    Returns:
+      (dim,) x, and the file's "fingerprint" (:func:`workcycle.optimizer.scenario.fingerprint`
+      of the scenario it was made for), or None where the file has none.
     Raises:
-      InputError: ``field``, when the file cannot be read or holds no usable x.
+      InputError: ``field``, when the file cannot be read or holds no usable x, or a
+        fingerprint that is not a string.
     """
     p = Path(path)
+    text = files.read_text(p, field, MAX_RESULT_BYTES)
     try:
-        if p.is_file() and p.stat().st_size > MAX_RESULT_BYTES:
-            raise InputError(field, f"{str(p)!r} is larger than {MAX_RESULT_BYTES // 2**20} MiB")
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(field, f"no such file {str(p)!r}") from None
-    except IsADirectoryError:
-        raise InputError(field, f"{str(p)!r} is a folder, not a file") from None
-    except UnicodeDecodeError:
-        raise InputError(field, f"{str(p)!r} is not UTF-8 text") from None
+        data = json.loads(text)
     except json.JSONDecodeError as e:
         raise InputError(field, f"{str(p)!r} is not JSON: {e.msg} at line {e.lineno}") from None
-    except (RecursionError, ValueError) as e:  # nesting too deep, or an integer too long
-        if isinstance(e, InputError):
-            raise
+    except (RecursionError, ValueError):  # nesting too deep, or an integer too long
         raise InputError(field, f"{str(p)!r} is not JSON this tool can read") from None
-    except OSError as e:
-        raise InputError(field, f"cannot read {str(p)!r}: {e.strerror}") from None
     if not isinstance(data, dict) or "x" not in data:
         raise InputError(field, f"{str(p)!r} has no key \"x\"")
     x = data["x"]
     if not isinstance(x, list) or len(x) != dim or not all(_finite_number(v) for v in x):
         raise InputError(field, f"x in {str(p)!r} must be a list of {dim} finite numbers, got {str(x)[:80]}")
-    return np.array(x, dtype=float)
+    fp = data.get("fingerprint")
+    if fp is not None and not isinstance(fp, str):
+        raise InputError(field, f"fingerprint in {str(p)!r} must be a string, got {str(fp)[:80]}")
+    return np.array(x, dtype=float), fp
+
+
+def read_result_x(path: str | Path, dim: int = 6, field: str = "result") -> np.ndarray:
+    """x from a JSON file with a key "x" (:func:`read_result` without the fingerprint).
+
+    Raises:
+      InputError: as :func:`read_result`.
+    """
+    return read_result(path, dim, field)[0]
+
+
+def check_fingerprint(sc: Scenario, found: str | None, field: str = "result") -> None:
+    """Check that a result file's fingerprint (:func:`read_result`) is the scenario's own.
+
+    A file without one (from before fingerprints, or made by hand) is accepted.
+
+    Raises:
+      InputError: ``field``, when the file was made for another scenario.
+    """
+    if found is None:
+        return
+    own = _scenario.fingerprint(sc)
+    if found != own:
+        raise InputError(field, f"was made for another scenario (fingerprint {found[:16]!r}, "
+                         f"this scenario's is {own[:16]!r})")
 
 
 def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
