@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, ScenarioError
-from .files import MAX_MJCF_BYTES, MAX_SCENARIO_BYTES, check_file, read_text
+from .files import MAX_SCENARIO_BYTES, mjcf_files, read_text
 from .kinematics import UnreachableError, inverse_kinematics
 from .objective import Problem
 from .params import ArmParams
@@ -148,7 +148,8 @@ ArmLoader = Callable[[Path], tuple[ArmParams, np.ndarray]]
 
 
 def _mjcf_path(robot: dict, given: set, source: Path | None) -> Path:
-    """The MJCF file robot.mjcf names, checked to be a file, and no other robot field given."""
+    """The MJCF file robot.mjcf names, with every file it names checked by the one file guard
+    (:func:`workcycle.optimizer.files.mjcf_files`), and no other robot field given."""
     clash = sorted(k for (s, k) in given if s == "robot" and k not in ("mjcf", "payload"))
     if clash:
         raise ScenarioError(f"robot.{clash[0]}", "cannot be given together with robot.mjcf")
@@ -158,9 +159,10 @@ def _mjcf_path(robot: dict, given: set, source: Path | None) -> Path:
     except (ValueError, OSError):
         raise ScenarioError("robot.mjcf", f"not a usable path {robot['mjcf']!r}") from None
     try:
-        return check_file(mjcf, "robot.mjcf", MAX_MJCF_BYTES)
+        mjcf_files(mjcf, "robot.mjcf")  # the model and every file it names, before MuJoCo opens them
     except InputError as e:
         raise ScenarioError(e.field, e.reason) from None
+    return mjcf
 
 
 def _arm_from_file(t: dict, given: set, mjcf: Path, arm_from_mjcf: ArmLoader | None) -> ArmParams:

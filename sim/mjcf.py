@@ -23,7 +23,9 @@ import mujoco
 import numpy as np
 
 from workcycle.optimizer.errors import InputError
+from workcycle.optimizer.files import mjcf_files
 from workcycle.optimizer.params import ArmParams
+from workcycle.optimizer.schema import FIELDS, check_number
 
 __all__ = [
     "ACTUATORS",
@@ -34,6 +36,7 @@ __all__ = [
     "PAYLOAD",
     "arm_from_mjcf",
     "fmt_numbers",
+    "in_range",
     "one_line",
     "params_from_mjcf",
     "params_from_model",
@@ -67,6 +70,27 @@ def _named(model: mujoco.MjModel, kind: str, name: str):
         return getattr(model, kind)(name)
     except KeyError:
         raise InputError(f"{kind} {name!r}", "missing from the model") from None
+
+
+def in_range(where: str, value, section: str, key: str) -> float:
+    """A number read from a model, checked against the scenario field it becomes
+    (``FIELDS[section][key]``, e.g. robot.masses), so that an arm read from MJCF satisfies
+    exactly what a scenario file would.
+
+    Raises:
+      InputError: ``where`` (the element and attribute, e.g. "actuator 'm2' forcerange").
+    """
+    try:
+        return float(check_number(where, float(value), FIELDS[section][key]))
+    except InputError as e:
+        raise InputError(e.field, e.reason) from None
+
+
+def _finite(where: str, *values) -> None:
+    """Every number of values must be finite (a comparison with NaN would pass silently)."""
+    for v in values:
+        if not np.all(np.isfinite(np.asarray(v, dtype=float))):
+            raise InputError(where, f"must be finite, got {fmt_numbers(v)}")
 
 
 def _quat_is_identity(q) -> bool:
@@ -121,6 +145,10 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
         raise InputError("model", f"expected the bodies {', '.join(expected_bodies[1:])} only, got {what}")
 
     bodies = [_named(model, "body", name) for name in LINKS + (PAYLOAD,)]
+    for b in bodies:
+        for attr in ("pos", "quat", "ipos", "iquat", "mass", "inertia"):
+            _finite(f"body {b.name!r} {attr}", getattr(b, attr))
+    _finite("option gravity", model.opt.gravity)
     parents = (0,) + tuple(b.id for b in bodies[:3])
     for body, parent in zip(bodies, parents, strict=True):
         if int(body.parentid[0]) != parent:
@@ -137,6 +165,8 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
     for name, body, axis in zip(JOINTS, bodies[:3], _AXES, strict=True):
         j = _named(model, "joint", name)
         where = f"joint {name!r}"
+        _finite(f"{where} pos", j.pos)
+        _finite(f"{where} axis", j.axis)
         if int(j.type[0]) != mujoco.mjtJoint.mjJNT_HINGE:
             raise InputError(where, f"must be a hinge, got {mujoco.mjtJoint(int(j.type[0])).name}")
         if int(j.bodyid[0]) != body.id:
@@ -169,7 +199,7 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
         if not length > 0:
             raise InputError(f"body {child.name!r}", f"must sit at a positive distance along "
                              f"{link.name!r}'s z axis, got {length:g} m")
-        lengths.append(length)
+        lengths.append(in_range(f"body {child.name!r} pos", length, "robot", "lengths"))
 
     masses, com, inertia = [], [], []
     for body, length in zip(bodies[:3], lengths, strict=True):
@@ -177,9 +207,10 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
         c = _on_axis(where, body.ipos, "the centre of mass")
         if not 0.0 <= c <= length:
             raise InputError(where, f"centre of mass must lie on the link, in [0, {length:g}] m, got {c:g} m")
-        masses.append(float(body.mass[0]))
-        com.append(c)
-        inertia.append(_inertia_diagonal(where, body.inertia, body.iquat))
+        masses.append(in_range(f"{where} mass", body.mass[0], "robot", "masses"))
+        com.append(in_range(f"{where} inertial pos", c, "robot", "com"))
+        inertia.append(tuple(in_range(f"{where} inertia", a, "robot", "inertia")
+                             for a in _inertia_diagonal(where, body.inertia, body.iquat)))
 
     payload = bodies[3]
     if np.max(np.abs(payload.ipos)) > _ROUNDOFF or np.max(np.abs(payload.inertia)) > _ROUNDOFF:
@@ -198,9 +229,11 @@ def params_from_model(model: mujoco.MjModel) -> ArmParams:
         raise InputError("option", "fluid forces (density, viscosity) must be 0")
 
     torque_limits_from_model(model)  # the actuators must have the expected shape too
+    payload_mass = in_range(f"body {PAYLOAD!r} mass", payload.mass[0], "robot", "payload")
+    g = in_range("option gravity", -gravity[2], "robot", "gravity")
     try:
         return ArmParams(lengths=lengths, masses=masses, com=com, inertia=inertia,
-                         payload=float(payload.mass[0]), gravity=float(-gravity[2]))
+                         payload=payload_mass, gravity=g)
     except ValueError as e:
         raise InputError("model", str(e)) from None
 
@@ -233,13 +266,17 @@ def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
         if not plain:
             raise InputError(where, "must be a <motor> with gear 1 (torque equals control)")
         lo, hi = (float(v) for v in a.forcerange)
+        if bool(a.forcelimited[0]):
+            _finite(f"{where} forcerange", a.forcerange)
+        if bool(a.ctrllimited[0]):
+            _finite(f"{where} ctrlrange", a.ctrlrange)
         if not (bool(a.forcelimited[0]) and hi > 0 and lo == -hi):
             raise InputError(where, f"needs a symmetric forcerange, the torque limit of {joint!r}; "
                              f"got {f'[{lo:g}, {hi:g}]' if a.forcelimited[0] else 'none'}")
         if bool(a.ctrllimited[0]) and tuple(float(v) for v in a.ctrlrange) != (lo, hi):
             raise InputError(where, f"ctrlrange {fmt_numbers(a.ctrlrange)} must equal forcerange "
                                     f"{fmt_numbers(a.forcerange)}")
-        limits[i] = hi
+        limits[i] = in_range(f"{where} forcerange", hi, "limits", "torque")
     return limits
 
 
@@ -249,9 +286,10 @@ def one_line(message: str) -> str:
 
 
 def _compile_file(path: str | Path) -> mujoco.MjModel:
+    """The compiled model of an MJCF file, whose every file has passed the one file guard
+    (:func:`workcycle.optimizer.files.mjcf_files`) before MuJoCo opens it."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError("path", f"no such file {str(p)!r}")
+    mjcf_files(p, "path")
     try:
         return mujoco.MjModel.from_xml_path(str(p))
     except ValueError as e:
