@@ -16,6 +16,7 @@ The chain (spec §1): bodies ``link1`` (child of the world, at the origin), ``li
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from pathlib import Path
 
@@ -285,13 +286,43 @@ def one_line(message: str) -> str:
     return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
+def _at_most(where: str, value, section: str, key: str) -> None:
+    """value no larger than the scenario field's upper bound (its lower bound is checked on the
+    compiled model, where MuJoCo has filled in what the file left out)."""
+    f = FIELDS[section][key]
+    try:
+        check_number(where, float(value), dataclasses.replace(f, lo=None))
+    except InputError as e:
+        raise InputError(e.field, e.reason) from None
+
+
+def _check_spec(spec: mujoco.MjSpec) -> None:
+    """The masses and inertias a file gives explicitly, no larger than a scenario allows, before
+    compiling: MuJoCo's compiler would otherwise warn on stderr about the singular mass matrix
+    that a mass of 1e300 makes."""
+    for name in LINKS + (PAYLOAD,):
+        b = spec.body(name)
+        if b is None or not b.explicitinertial:
+            continue
+        _at_most(f"body {name!r} mass", b.mass, "robot", "payload" if name == PAYLOAD else "masses")
+        for attr in ("inertia", "fullinertia"):
+            for v in np.ravel(getattr(b, attr)):
+                if np.isfinite(v):  # NaN (fullinertia unset) is compiled away
+                    _at_most(f"body {name!r} {attr}", abs(v), "robot", "inertia")
+
+
 def _compile_file(path: str | Path) -> mujoco.MjModel:
     """The compiled model of an MJCF file, whose every file has passed the one file guard
     (:func:`workcycle.optimizer.files.mjcf_files`) before MuJoCo opens it."""
     p = Path(path)
     mjcf_files(p, "path")
     try:
-        return mujoco.MjModel.from_xml_path(str(p))
+        spec = mujoco.MjSpec.from_file(str(p))
+    except ValueError as e:
+        raise InputError(f"{p.name}", f"not a valid MuJoCo model: {one_line(e)}") from None
+    _check_spec(spec)
+    try:
+        return spec.compile()
     except ValueError as e:
         raise InputError(f"{p.name}", f"not a valid MuJoCo model: {one_line(e)}") from None
 
