@@ -238,7 +238,8 @@ NUMBER_CASES = [(s, k, v) for s, fields in FIELDS.items() for k, f in fields.ite
                 for v in _bad_values(f.kind) if not (f.allow_inf and v == "inf")]
 NUMBER_CASES += [("task", p, f"{{ joints = [0.0, {v}, 0.0] }}") for p in ("start", "end")
                  for v in ("inf", "nan", "1e308")]
-NUMBER_CASES += [("task", "end", f"{{ point = [{v}, 0.5, 0.5], reach = 1, elbow = 1 }}") for v in ("inf", "nan", "1e308")]
+NUMBER_CASES += [("task", "end", f"{{ point = [{v}, 0.5, 0.5], reach = 1, elbow = 1 }}")
+                 for v in ("inf", "nan", "1e308")]
 
 
 @pytest.mark.parametrize("section, key, value", NUMBER_CASES, ids=lambda v: str(v)[:30])
