@@ -106,6 +106,9 @@ BLOCKING = {
                             "robot.mjcf: mesh 'm.stl'"),
     "mesh /dev/zero": lambda d: (["evaluate", _with_mesh(d, "/dev/zero"), "--x", X], "robot.mjcf: mesh '/dev/zero'"),
     "run with a FIFO scenario": lambda d: (["run", _fifo(d, "s.toml"), "--out", d / "out"], "scenario"),
+    "pareto with a FIFO scenario": lambda d: (["pareto", _fifo(d, "s.toml"), "--out", d / "out"], "scenario"),
+    "scenario /dev/stdin": lambda d: (["evaluate", "/dev/stdin", "--x", X], "scenario"),
+    "result /dev/stdin": lambda d: (["validate", "--result", "/dev/stdin"], "--result"),
 }
 
 
@@ -173,6 +176,17 @@ OTHER_FILES = {
     "include missing": lambda d: (["evaluate", _with_include(d, "nope.xml"), "--x", X], "robot.mjcf"),
     "mesh too large": lambda d: (["evaluate", (_sparse(d / "m.stl", files.MAX_MESH_BYTES + 1),
                                                _with_mesh(d, "m.stl"))[1], "--x", X], "robot.mjcf: mesh 'm.stl'"),
+    "scenario symlink loop": lambda d: (["evaluate", _symlink(d / "s.toml", "s.toml"), "--x", X], "scenario"),
+    "scenario empty name": lambda d: (["evaluate", "", "--x", X], "scenario"),
+    "result empty": lambda d: (["validate", "--result", (d / "r.json", (d / "r.json").write_text(""))[0]],
+                               "--result"),
+    "result without x": lambda d: (["validate", "--result", (d / "r.json", (d / "r.json").write_text("[1]"))[0]],
+                                   "--result"),
+    "result x infinite": lambda d: (["validate", "--result", (d / "r.json", (d / "r.json").write_text(
+        '{"x": [1e400, 1, 1, 0, 0, 0]}'))[0]], "--result"),
+    "robot.mjcf NUL in its name": lambda d: (["evaluate", _mjcf_scenario(d, "a\u0000b.xml"), "--x", X], "robot.mjcf"),
+    "include symlink loop": lambda d: (["evaluate", (_symlink(d / "p.xml", "p.xml"), _with_include(d, "p.xml"))[1],
+                                        "--x", X], "robot.mjcf: include 'p.xml'"),
     "mesh symlink to a device": lambda d: (["evaluate", (_symlink(d / "m.stl", "/dev/zero"),
                                                          _with_mesh(d, "m.stl"))[1], "--x", X],
                                            "robot.mjcf: mesh 'm.stl'"),
@@ -389,3 +403,13 @@ def test_a_result_from_another_scenario_is_refused(tmp_path):
     p.write_text(json.dumps({"x": list(PAPER_X), "fingerprint": 7}), encoding="utf-8")
     with pytest.raises(InputError, match="fingerprint"):
         jobs.read_result(p)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root reads a file whatever its mode")
+@pytest.mark.parametrize("what", ["scenario", "result"])
+def test_an_unreadable_file_is_bad_input(what, here, cli):
+    p = here / "f"
+    p.write_text('{"x": [1, 1, 1, 0, 0, 0]}' if what == "result" else "", encoding="utf-8")
+    p.chmod(0)
+    argv = ["validate", "--result", p] if what == "result" else ["evaluate", p, "--x", X]
+    _assert_bad_input(*cli(*argv), "--result" if what == "result" else "scenario")

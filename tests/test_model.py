@@ -13,7 +13,7 @@ import pytest
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.kinematics import end_effector, joint_positions
 from workcycle.optimizer.params import PAPER_ARM, ArmParams
-from workcycle.sim.mjcf import ARM_XML, params_from_mjcf, params_from_model, torque_limits_from_model
+from workcycle.sim.mjcf import ARM_XML, arm_from_mjcf, params_from_mjcf, params_from_model, torque_limits_from_model
 from workcycle.sim.model import Plant, build_model
 
 # Geometry computed by MuJoCo and by the closed-form kinematics agree to round-off [m].
@@ -286,3 +286,31 @@ def test_dm_control_loads_the_same_arm():
     assert params_from_model(physics.model.ptr) == PAPER_ARM
     physics.step()
     assert physics.data.ptr.warning.number.sum() == 0
+
+
+def test_the_arm_read_from_mjcf_satisfies_the_scenario_fields():
+    """What an MJCF gives passes the same checks as the scenario fields it becomes."""
+    from workcycle.optimizer.schema import FIELDS, check_value
+
+    arm, limits = arm_from_mjcf(ARM_XML)
+    for key, value in (("lengths", list(arm.lengths)), ("masses", list(arm.masses)), ("com", list(arm.com)),
+                       ("inertia", [list(r) for r in arm.inertia]), ("payload", arm.payload),
+                       ("gravity", arm.gravity)):
+        check_value(f"robot.{key}", value, FIELDS["robot"][key])
+    check_value("limits.torque", [float(a) for a in limits], FIELDS["limits"]["torque"])
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ('ctrlrange="-50 50" forcerange="-50 50"', 'ctrlrange="-2e9 2e9" forcerange="-2e9 2e9"',
+     "actuator 'm2' forcerange"),
+    ('<inertial pos="0 0 0.5" mass="1.2"', '<inertial pos="0 0 0.5" mass="2e6"', "body 'link2' mass"),
+    ('<body name="link3" pos="0 0 1">', '<body name="link3" pos="0 0 101">', "body 'link3' pos"),
+])
+def test_mjcf_values_beyond_the_scenario_bounds_name_their_element(tmp_path, old, new, field):
+    text = ARM_XML.read_text(encoding="utf-8")
+    assert text.count(old) == 1, old
+    p = tmp_path / "arm.xml"
+    p.write_text(text.replace(old, new), encoding="utf-8")
+    with pytest.raises(InputError) as e:
+        arm_from_mjcf(p)
+    assert e.value.field == field and e.value.reason.startswith("must be <=")

@@ -76,3 +76,24 @@ def test_any_name_and_description_survive_the_resolved_copy(name, description):
         return
     again = loads(to_toml(sc.resolved))
     assert (again.name, again.description) == (name, description)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(max_size=80))
+def test_a_name_loads_exactly_when_it_is_short_and_printable(name):
+    """Every character of an accepted name prints as itself (no control, format or separator
+    character); a refused one is refused by a one-line error naming the field."""
+    import json as _json
+    import unicodedata
+
+    try:
+        sc = loads(f"name = {_json.dumps(name)}\n")
+    except ScenarioError as e:
+        assert e.field in ("name", "scenario")  # "scenario": TOML cannot hold it (a lone surrogate)
+        assert "\n" not in str(e)
+        if e.field == "name":
+            assert len(name) > 64 or any(unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") for c in name)
+            assert all(c.isprintable() for c in e.reason)
+    else:
+        assert len(sc.name) <= 64
+        assert not any(unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") for c in sc.name)
