@@ -38,6 +38,7 @@ __all__ = [
     "load",
     "loads",
     "resolve_path",
+    "resolved_with_mjcf",
     "fingerprint",
     "shipped_scenarios",
     "to_toml",
@@ -268,6 +269,22 @@ def _resolved(t: dict, q_a: np.ndarray, q_b: np.ndarray) -> dict:
     # The resolved copy carries the arm's numbers, whatever file they were read from.
     resolved["robot"].pop("mjcf")
     return resolved
+
+
+def resolved_with_mjcf(scenario: Scenario, mjcf: str) -> dict:
+    """The resolved table with the arm named by an MJCF file instead of given by its numbers:
+    what a run folder's scenario.toml holds when the arm came from an MJCF, so that reloading it
+    reads the same model (its geometry too, which the numbers do not carry).
+
+    mjcf is the path of the MJCF (a copy of scenario.mjcf) relative to the folder the TOML will
+    be written to. The robot table keeps mjcf and payload only (the other robot fields cannot be
+    given with robot.mjcf); reloaded, it gives the same resolved table and fingerprint.
+    """
+    if scenario.mjcf is None:
+        raise InputError("robot.mjcf", f"scenario {scenario.name} does not read its arm from an MJCF")
+    table = {s: (dict(v) if isinstance(v, dict) else v) for s, v in scenario.resolved.items()}
+    table["robot"] = {"mjcf": mjcf, "payload": scenario.resolved["robot"]["payload"]}
+    return table
 
 
 def loads(text: str, source: Path | None = None, arm_from_mjcf: ArmLoader | None = None) -> Scenario:

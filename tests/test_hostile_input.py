@@ -413,3 +413,23 @@ def test_an_unreadable_file_is_bad_input(what, here, cli):
     p.chmod(0)
     argv = ["validate", "--result", p] if what == "result" else ["evaluate", p, "--x", X]
     _assert_bad_input(*cli(*argv), "--result" if what == "result" else "scenario")
+
+
+def test_a_copy_of_an_mjcf_scenario_reloads_to_the_same_problem(tmp_path):
+    """A run folder's scenario.toml that names its copy of the MJCF: the same resolved table,
+    the same fingerprint, and the copy is what it reads."""
+    import shutil
+
+    from workcycle.optimizer.scenario import resolved_with_mjcf
+
+    sc = load(_mjcf_scenario(tmp_path, str(ARM_XML)), arm_from_mjcf=arm_from_mjcf)
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(ARM_XML, run / "robot.xml")
+    (run / "scenario.toml").write_text(to_toml(resolved_with_mjcf(sc, "robot.xml")), encoding="utf-8")
+    again = load(run / "scenario.toml", arm_from_mjcf=arm_from_mjcf)
+    assert again.mjcf == (run / "robot.xml").resolve()
+    assert again.resolved == sc.resolved
+    assert fingerprint(again) == fingerprint(sc)
+    with pytest.raises(InputError, match="does not read its arm from an MJCF"):
+        resolved_with_mjcf(load(), "robot.xml")
