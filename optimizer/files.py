@@ -7,10 +7,14 @@ is checked with ``fstat`` (so what is read is what was checked, even if the path
 between), and at most cap + 1 bytes are read (so a file that grows while being read cannot
 exhaust memory). Any problem raises :class:`~workcycle.optimizer.errors.InputError` naming the
 field the path came from (``scenario``, ``result``, ``robot.mjcf``) and the path, on one line.
+A read that fails for a reason other than the path (permission, an I/O error, too many open
+files) is the environment failing, not bad input: it raises OSError with the path as its
+filename.
 """
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import stat
@@ -78,10 +82,18 @@ def _size(n: int) -> str:
     return f"{n >> 20} MiB" if n >= 1 << 20 else f"{n >> 10} KiB"
 
 
-def _os_error(field: str, p: Path, e: OSError) -> InputError:
+#: The errors of a path that names nothing readable: bad input. Any other OSError (EACCES,
+#: EIO, EMFILE, ...) is the environment failing, and passes through as an OSError naming the
+#: path, for the command line to report as such.
+_PATH_ERRNOS = frozenset({errno.ENOENT, errno.ENOTDIR, errno.ELOOP, errno.ENAMETOOLONG, errno.EISDIR})
+
+
+def _os_error(field: str, p: Path, e: OSError) -> Exception:
     if isinstance(e, FileNotFoundError):
         return InputError(field, f"no such file {str(p)!r}")
-    return InputError(field, f"cannot read {str(p)!r}: {e.strerror or e}")
+    if e.errno in _PATH_ERRNOS:
+        return InputError(field, f"cannot read {str(p)!r}: {e.strerror or e}")
+    return OSError(e.errno, e.strerror, str(p))
 
 
 def check_file(path: str | Path, field: str, limit: int) -> Path:
@@ -107,8 +119,8 @@ def read_bytes(path: str | Path, field: str, limit: int) -> bytes:
     """The contents of a regular file of at most ``limit`` bytes (see the module docstring).
 
     Raises:
-      InputError: ``field``, when the path is missing, unusable, not a regular file, too large
-        or cannot be read.
+      InputError: ``field``, when the path is missing, unusable, not a regular file or too large.
+      OSError: the file cannot be read for another reason (its filename is the path).
     """
     p = check_file(path, field, limit)  # a device is never even opened
     try:

@@ -6,6 +6,7 @@ devices run in a fresh process with a timeout, so that a regression hangs the te
 suite; the rest run in-process (the ``cli`` fixture).
 """
 
+import errno
 import json
 import math
 import os
@@ -405,14 +406,20 @@ def test_a_result_from_another_scenario_is_refused(tmp_path):
         jobs.read_result(p)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root reads a file whatever its mode")
-@pytest.mark.parametrize("what", ["scenario", "result"])
-def test_an_unreadable_file_is_bad_input(what, here, cli):
-    p = here / "f"
-    p.write_text('{"x": [1, 1, 1, 0, 0, 0]}' if what == "result" else "", encoding="utf-8")
-    p.chmod(0)
-    argv = ["validate", "--result", p] if what == "result" else ["evaluate", p, "--x", X]
-    _assert_bad_input(*cli(*argv), "--result" if what == "result" else "scenario")
+@pytest.mark.parametrize("call, code", [("open", errno.EACCES), ("read", errno.EIO), ("open", errno.EMFILE)])
+def test_a_read_the_environment_fails_is_an_os_error_naming_the_path(call, code, tmp_path, monkeypatch):
+    """Not bad input: the command line reports it as an environment failure (path and errno)."""
+    p = tmp_path / "s.toml"
+    p.write_text("", encoding="utf-8")
+
+    def fail(*args, **kwargs):
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(files.os, call, fail)
+    with pytest.raises(OSError) as e:
+        load(p)
+    assert not isinstance(e.value, InputError)
+    assert (e.value.errno, e.value.filename) == (code, str(p))
 
 
 def test_a_copy_of_an_mjcf_scenario_reloads_to_the_same_problem(tmp_path):
