@@ -138,6 +138,21 @@ def _deep_json(path: Path) -> Path:
     return path
 
 
+#: Entities that expand to 10^9 characters ("billion laughs").
+_LAUGHS = ('<?xml version="1.0"?><!DOCTYPE m [<!ENTITY l0 "lol">'
+           + "".join(f'<!ENTITY l{i} "{f"&l{i - 1};" * 10}">' for i in range(1, 10))
+           + ']><mujoco model="&l9;"/>')
+
+
+def _many_includes(d: Path) -> Path:
+    n = files.MAX_MJCF_FILES + 1
+    for i in range(n):
+        (d / f"i{i}.xml").write_text("<mujoco/>", encoding="utf-8")
+    (d / "many.xml").write_text("<mujoco>" + "".join(f'<include file="i{i}.xml"/>' for i in range(n))
+                                + "</mujoco>", encoding="utf-8")
+    return _mjcf_scenario(d, "many.xml")
+
+
 OTHER_FILES = {
     "result folder": lambda d: (["validate", "--result", d], "--result"),
     "result too large": lambda d: (["validate", "--result", _sparse(d / "r.json", files.MAX_RESULT_BYTES + 1)],
@@ -188,6 +203,14 @@ OTHER_FILES = {
     "robot.mjcf NUL in its name": lambda d: (["evaluate", _mjcf_scenario(d, "a\u0000b.xml"), "--x", X], "robot.mjcf"),
     "include symlink loop": lambda d: (["evaluate", (_symlink(d / "p.xml", "p.xml"), _with_include(d, "p.xml"))[1],
                                         "--x", X], "robot.mjcf: include 'p.xml'"),
+    "robot.mjcf nested deeply": lambda d: (["evaluate", ((d / "a.xml").write_text(
+        "<mujoco>" + "<a>" * 200_000 + "</a>" * 200_000 + "</mujoco>"), _mjcf_scenario(d, "a.xml"))[1], "--x", X],
+        "robot.mjcf"),
+    "robot.mjcf entity expansion": lambda d: (["evaluate", ((d / "a.xml").write_text(_LAUGHS),
+                                                            _mjcf_scenario(d, "a.xml"))[1], "--x", X], "robot.mjcf"),
+    "include cycle": lambda d: (["evaluate", ((d / "c.xml").write_text('<mujoco><include file="c.xml"/></mujoco>'),
+                                              _with_include(d, "c.xml"))[1], "--x", X], "robot.mjcf"),
+    "includes beyond the cap": lambda d: (["evaluate", _many_includes(d), "--x", X], "robot.mjcf: names more than"),
     "mesh symlink to a device": lambda d: (["evaluate", (_symlink(d / "m.stl", "/dev/zero"),
                                                          _with_mesh(d, "m.stl"))[1], "--x", X],
                                            "robot.mjcf: mesh 'm.stl'"),
