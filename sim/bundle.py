@@ -2,8 +2,9 @@
 
 A scenario that reads its arm from an MJCF (``robot.mjcf``) is replayed on that file's model:
 its geometry and contacts decide the verdict as much as the numbers do. So the run folder
-carries a copy of the MJCF, and of every file it includes, under ``robot/`` with the same
-relative layout, and its scenario.toml names that copy (``robot.mjcf = "robot/<name>"``).
+carries a copy of the MJCF, and of every file it names (includes, meshes, textures:
+:func:`workcycle.optimizer.files.mjcf_files`), under ``robot/`` with the same relative layout,
+and its scenario.toml names that copy (``robot.mjcf = "robot/<name>"``).
 ``workcycle validate <run>/scenario.toml --result <run>/result.json`` then replays the same
 model, wherever the folder is moved. :func:`write_scenario` returns each copied file with its
 sha256, for result.json.
@@ -13,33 +14,17 @@ from __future__ import annotations
 
 import hashlib
 import shutil
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from workcycle.optimizer.scenario import Scenario, to_toml
+from workcycle.optimizer.files import mjcf_files
+from workcycle.optimizer.scenario import Scenario, resolved_with_mjcf, to_toml
 
-__all__ = ["SCENARIO_FILE", "ROBOT_FOLDER", "mjcf_files", "write_scenario"]
+__all__ = ["SCENARIO_FILE", "ROBOT_FOLDER", "write_scenario"]
 
 #: The scenario's file in a run folder.
 SCENARIO_FILE = "scenario.toml"
 #: The folder of the MJCF copy in a run folder.
 ROBOT_FOLDER = "robot"
-
-
-def mjcf_files(path: Path) -> list[Path]:
-    """The MJCF file and every file it includes (``<include file="...">``, recursively,
-    relative to the including file), in the order found, each once."""
-    found: list[Path] = []
-    todo = [Path(path).resolve()]
-    while todo:
-        p = todo.pop(0)
-        if p in found:
-            continue
-        found.append(p)
-        for el in ET.parse(p).getroot().iter("include"):
-            if el.get("file"):
-                todo.append((p.parent / el.get("file")).resolve())
-    return found
 
 
 def _sha256(path: Path) -> str:
@@ -62,7 +47,6 @@ def write_scenario(folder: Path, sc: Scenario) -> list[dict]:
             shutil.copyfile(src, dst)
             copies.append({"source": str(src), "copy": str(dst.relative_to(folder)), "sha256": _sha256(dst)})
         # The copy stands for the arm: the loader takes the numbers from it again.
-        robot = {"mjcf": copies[0]["copy"], "payload": resolved["robot"]["payload"]}
-        resolved = {**resolved, "robot": robot}
+        resolved = resolved_with_mjcf(sc, copies[0]["copy"])
     (folder / SCENARIO_FILE).write_text(to_toml(resolved), encoding="utf-8")
     return copies

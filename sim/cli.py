@@ -63,10 +63,6 @@ def _flag(args, field: str) -> str:
     return field
 
 
-def _title(sc) -> str:
-    return f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else "")
-
-
 # -- the commands -----------------------------------------------------------------------------
 def cmd_scenarios(args) -> int:
     """List the shipped scenarios: the names `workcycle run NAME` takes."""
@@ -112,8 +108,15 @@ def cmd_regress(args) -> int:
 
 def cmd_validate(args) -> int:
     sc = jobs.load_scenario(args.scenario)
-    x = (jobs.parse_x(args.x, dim=sc.problem.dim) if args.x is not None
-         else jobs.read_result_x(args.result, sc.problem.dim))
+    if args.x is not None:
+        x = jobs.parse_x(args.x, dim=sc.problem.dim)
+    else:
+        x, made_for = jobs.read_result(args.result, sc.problem.dim)
+        if not args.force:
+            try:
+                jobs.check_fingerprint(sc, made_for)
+            except InputError as e:
+                raise InputError(e.field, f"{e.reason}; --force replays it anyway") from None
     ranges = PerturbationRanges(payload=args.perturb_payload, damping=args.perturb_damping,
                                 friction=args.perturb_friction, armature=args.perturb_armature)
     report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
@@ -125,7 +128,7 @@ def cmd_validate(args) -> int:
             out["perturbed"] = rb.to_dict()
         print(dumps(out))
     else:
-        print(format_validation(report, _title(sc)))
+        print(format_validation(report, text.title(sc)))
         if rb is not None:
             print(format_robustness(rb))
     ok = report.passed and (rb is None or rb.passed == rb.plants)
@@ -227,6 +230,8 @@ def _add_harness_commands(sub) -> None:
     src = v.add_mutually_exclusive_group(required=True)
     src.add_argument("--x", help=f"{x_form(6)} [rad/s, s], or 12 numbers with a free shape")
     src.add_argument("--result", metavar="FILE", help='JSON file with a key "x" (optimize --json, result.json)')
+    v.add_argument("--force", action="store_true",
+                   help="replay a --result made for another scenario (its fingerprint differs)")
     v.add_argument("--open-loop", action="store_true", help="feed-forward only, no PD (a diagnostic)")
     v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
                    help="evaluate the analytic torque of each step at its midpoint (default) or at its start")

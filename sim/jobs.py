@@ -67,7 +67,8 @@ def _finite_number(v) -> bool:
 def read_result(path: str | Path, dim: int = 6, field: str = "result") -> tuple[np.ndarray, str | None]:
     """x and the scenario fingerprint from a JSON file with a key "x" (``workcycle optimize
     --json``, a run's result.json), read through the one file guard
-    (:func:`workcycle.optimizer.files.read_text`).
+    (:func:`workcycle.optimizer.files.read_text`). A run's result.json whose x is null (no
+    candidate passed) gives the cycle its verdict was given on, ``validation.x``.
 
     Returns:
       (dim,) x, and the file's "fingerprint" (:func:`workcycle.optimizer.scenario.fingerprint`
@@ -87,6 +88,8 @@ def read_result(path: str | Path, dim: int = 6, field: str = "result") -> tuple[
     if not isinstance(data, dict) or "x" not in data:
         raise InputError(field, f"{str(p)!r} has no key \"x\"")
     x = data["x"]
+    if x is None and isinstance(data.get("validation"), dict) and "x" in data["validation"]:
+        x = data["validation"]["x"]  # a run with no passing candidate: the cycle it replayed
     if not isinstance(x, list) or len(x) != dim or not all(_finite_number(v) for v in x):
         raise InputError(field, f"x in {str(p)!r} must be a list of {dim} finite numbers, got {str(x)[:80]}")
     fp = data.get("fingerprint")
@@ -186,6 +189,7 @@ def optimization_report(sc: Scenario, res, seed: int, elapsed: float) -> dict:
         "seed": seed,
         "algorithm": res.algorithm,
         "scenario": sc.name,
+        "fingerprint": _scenario.fingerprint(sc),
         "elapsed_s": elapsed,
         "history": [h.as_dict() for h in res.history],
     }

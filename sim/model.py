@@ -17,6 +17,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from workcycle.optimizer import files
 from workcycle.optimizer.errors import InputError
 from workcycle.optimizer.params import ArmParams
 
@@ -120,10 +121,7 @@ def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float
     effects = tuple(tuple(float(a) for a in _vec3(n, v)) for n, v in (
         ("damping", damping), ("frictionloss", frictionloss), ("armature", armature)))
     source = ARM_XML if mjcf is None else Path(mjcf)
-    try:
-        content = source.read_bytes()
-    except OSError:
-        content = None  # MjSpec.from_file below reports it
+    content = files.read_bytes(source, "robot.mjcf", files.MAX_MJCF_BYTES)  # the one file guard
     # repr keeps every float exactly (and -0.0 apart from 0.0), so equal keys give equal models.
     key = repr((dataclasses.astuple(arm), tuple(float(a) for a in limits), float(timestep), integrator, effects))
     return copy.copy(_compiled(key, str(source), content, arm, tuple(float(a) for a in limits), float(timestep),

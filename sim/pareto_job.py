@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.scenario import Scenario
+from workcycle.optimizer.scenario import Scenario, fingerprint
 from workcycle.sim.bundle import write_scenario
 from workcycle.sim.checks import validate
 from workcycle.sim.jsonio import dumps
@@ -161,6 +161,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
         doc = {
             "passed": passed,
             "scenario": sc.name,
+            "fingerprint": fingerprint(sc),
             "seed": seed,
             "algorithm": "default",
             "points": points,

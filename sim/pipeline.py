@@ -18,7 +18,7 @@ import numpy as np
 
 from workcycle.optimizer.objective import Problem
 from workcycle.optimizer.paper import PAPER_RESULT, PAPER_X
-from workcycle.optimizer.scenario import Scenario, load
+from workcycle.optimizer.scenario import Scenario, fingerprint, load
 from workcycle.sim.bundle import write_scenario
 from workcycle.sim.checks import validate
 from workcycle.sim.jobs import optimization_report, run_search
@@ -196,6 +196,7 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
     doc = {
         "passed": chosen is not None,
         "scenario": sc.name,
+        "fingerprint": fingerprint(sc),
         "seed": seed,
         "algorithm": res.algorithm,
         "x": chosen.x if chosen else None,

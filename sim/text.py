@@ -10,7 +10,17 @@ from workcycle.optimizer.names import x_form
 from workcycle.optimizer.scenario import Scenario
 from workcycle.sim.pareto import STOP_AFTER_INFEASIBLE
 
-__all__ = ["verdict_line", "format_evaluation", "format_optimization", "format_run", "format_front"]
+__all__ = ["title", "verdict_line", "format_evaluation", "format_optimization", "format_run", "format_front"]
+
+
+def _printable(text: str) -> str:
+    """text as it can be shown on a terminal: control characters escaped."""
+    return text if text.isprintable() else text.encode("unicode_escape").decode("ascii")
+
+
+def title(sc: Scenario) -> str:
+    """``scenario <name> (<file>)``: the scenario a report is about."""
+    return f"scenario {sc.name}" + (f" ({_printable(str(sc.source))})" if sc.source else "")
 
 
 def verdict_line(r: dict) -> str:
@@ -25,7 +35,7 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
     """The table printed by `workcycle evaluate` (r: :func:`workcycle.sim.jobs.evaluation_report`)."""
     x = r["x"]
     lines = [
-        f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else ""),
+        title(sc),
         "joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i",
     ]
     for i in range(3):

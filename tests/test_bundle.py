@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from workcycle.sim.bundle import mjcf_files, write_scenario
+from workcycle.optimizer.files import mjcf_files
+from workcycle.sim.bundle import write_scenario
+from workcycle.sim.checks import validate
 from workcycle.sim.jobs import load_scenario
 from workcycle.sim.mjcf import ARM_XML
 
@@ -48,10 +50,28 @@ def test_the_run_folder_reproduces_an_mjcf_verdict(big_payload, tmp_path, cli):
     # moved away from the original MJCF, the folder alone gives the same verdict
     moved = shutil.move(folder, tmp_path / "moved")
     shutil.rmtree(big_payload.parent)
-    x = ",".join(repr(v) for v in doc["validation"]["x"])
-    code, stdout, _ = cli("validate", Path(moved) / "scenario.toml", "--x", x, "--json")
-    assert code == 1
-    assert json.loads(stdout)["first_failure"] == "contact"
+    code, stdout, stderr = cli("validate", Path(moved) / "scenario.toml", "--result", Path(moved) / "result.json",
+                               "--json")
+    assert code == 1, stderr  # result.json's x is null: the replayed cycle is read, and its fingerprint matches
+    replay = json.loads(stdout)
+    assert replay["first_failure"] == "contact" and replay["x"] == doc["validation"]["x"]
+
+
+def test_a_result_from_another_scenario_needs_force(tmp_path, cli):
+    result = tmp_path / "result.json"
+    code, stdout, _ = cli("optimize", "--json", "--seed", "2")
+    assert code == 0
+    result.write_text(stdout)
+    other = tmp_path / "heavier.toml"
+    other.write_text("[robot]\npayload = 2.2\n")
+    code, stdout, stderr = cli("validate", other, "--result", result)
+    assert (code, stdout) == (2, "")
+    assert stderr.startswith("workcycle: error: --result: was made for another scenario (fingerprint ")
+    assert stderr.endswith("; --force replays it anyway\n")
+    code, _, _ = cli("validate", other, "--result", result, "--force")
+    verdict = validate(load_scenario(other), json.loads(result.read_text())["x"])
+    assert code == (0 if verdict.passed else 1)  # replayed on the heavier plant, judged as it is
+    assert cli("validate", "--result", result)[0] == 0  # its own scenario: no --force needed
 
 
 def test_includes_are_copied_with_their_layout(tmp_path):
