@@ -207,3 +207,24 @@ def test_os_error_text_names_errno(tmp_path, monkeypatch, cli):
     assert (code, stdout) == (3, "")
     assert stderr.endswith(": No space left on device (ENOSPC)\n") and stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+# -- the compiled kernel ----------------------------------------------------------------------
+_EVALUATE = """
+import numpy as np
+from workcycle.optimizer.scenario import load
+pr = load().problem
+rng = np.random.default_rng(1)
+xs = np.column_stack([rng.uniform(0.2, 1.2, (20, 3)), rng.uniform(-0.5, 6, (20, 3))])
+ev = pr.evaluate(xs, refine="all")
+print(np.concatenate([ev.f, ev.P.ravel(), ev.peak_torque.ravel(), ev.sampled_peak.ravel()]).tobytes().hex())
+"""
+
+
+@pytest.mark.slow
+def test_a_kernel_just_compiled_and_one_from_the_cache_give_the_same_bits(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    cold, warm = (subprocess.run([sys.executable, "-c", _EVALUATE], capture_output=True, text=True,
+                                 env=env, check=True).stdout for _ in range(2))
+    assert any((tmp_path / "cache").rglob("*.nbi")), "the first process did not fill the cache"
+    assert cold == warm
