@@ -303,8 +303,8 @@ def test_the_paper_search_at_its_bounds_stays_finite(cli, here):
         + "".join(f"{k} = {s[k].hi!r}\n" for k in ("chi", "inertia", "c1", "c2", "alpha", "step_velocity",
                                                    "step_time")), encoding="utf-8")
     code, out, err = cli("optimize", "s.toml", "--json")
-    assert code in (0, 1), err
     doc = json.loads(out, parse_constant=lambda c: pytest.fail(c))
+    assert code == (0 if doc["feasible"] else 1), err  # the exit status is the verdict
     assert all(math.isfinite(v) for v in doc["x"])
 
 
