@@ -1,0 +1,286 @@
+"""The general serial-chain dynamics (optimizer/chain.py, read by sim/chain_model.py) against the
+3R closed form and against MuJoCo, on the paper's arm and on a random 6-joint chain."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from workcycle.optimizer import chain as ch
+from workcycle.optimizer import dynamics
+from workcycle.optimizer.errors import InputError
+from workcycle.optimizer.params import PAPER_ARM
+from workcycle.sim.chain_model import chain_from_model
+from workcycle.sim.mjcf import EE_SITE
+from workcycle.sim.model import build_model
+
+#: Torque agreement [N·m] (issue 12, item 6): both sides are exact recursions in float64, so they
+#: differ by round-off, ~1e-13 N·m for torques of ~100 N·m.
+TAU_TOL = 1e-9
+#: Relative torque agreement where torques are large (issue 12): |Δτ| <= TAU_REL · max|τ|.
+TAU_REL = 1e-12
+#: Mass-matrix agreement [kg·m²]: entries of ~1-10 kg·m², round-off ~1e-15.
+MASS_TOL = 1e-12
+
+UR5E_XML = Path("/work/wt-ur5e/assets/ur5e.xml")  # written elsewhere; tested when present
+
+
+def _mj_inverse(model, q, qd, qdd) -> np.ndarray:
+    """mj_inverse's qfrc_inverse at each (m, n) state, contacts and joint limits off (free
+    motion: random states may go through the floor or past a limit)."""
+    m = copy.copy(model)
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    d = mujoco.MjData(m)
+    out = np.empty_like(q)
+    for k in range(q.shape[0]):
+        d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
+        mujoco.mj_inverse(m, d)
+        out[k] = d.qfrc_inverse
+    return out
+
+
+def _mj_mass(model, q) -> np.ndarray:
+    d = mujoco.MjData(model)
+    out = np.empty((q.shape[0], model.nv, model.nv))
+    for k in range(q.shape[0]):
+        d.qpos[:] = q[k]
+        mujoco.mj_forward(model, d)
+        mujoco.mj_fullM(model, d, out[k])
+    return out
+
+
+def _states(rng, m, n, scale=(3.0, 2.0, 5.0)):
+    return (rng.uniform(-s, s, (m, n)) for s in scale)
+
+
+def _assert_torques(actual, expected):
+    err = np.abs(actual - expected)
+    limit = np.maximum(TAU_TOL, TAU_REL * np.abs(expected).max())
+    assert err.max() <= limit, f"largest torque error {err.max():.3g} N·m > {limit:.3g}"
+
+
+# -- a random 6-joint chain ------------------------------------------------------------------
+
+def _unit_quat(rng) -> np.ndarray:
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _inertial(rng) -> str:
+    # principal moments of some mass distribution: Ixx = s_y + s_z etc. satisfy the triangle
+    # inequality; iquat is a random rotation, so the tensor in the body frame is full.
+    s = rng.uniform(0.005, 0.08, 3)
+    diag = (s[1] + s[2], s[0] + s[2], s[0] + s[1])
+    return (f'<inertial pos="{_v(rng.uniform(-0.15, 0.15, 3))}" mass="{rng.uniform(0.5, 5.0):.17g}" '
+            f'diaginertia="{_v(diag)}" quat="{_v(_unit_quat(rng))}"/>')
+
+
+def _v(a) -> str:
+    return " ".join(f"{float(x):.17g}" for x in a)
+
+
+def random_chain_xml(seed: int, n: int = 6) -> str:
+    """An MJCF chain of n hinges: a fixed, offset and rotated base body; random body offsets,
+    orientations, joint anchors, axes among ±x/±y/±z and reference angles; random masses and full
+    inertias; a fixed flange body between joints 3 and 4; a fixed tool body holding the site."""
+    rng = np.random.default_rng(seed)
+    axes = np.concatenate([np.eye(3), -np.eye(3)])
+    xml = [f'<body name="base" pos="{_v(rng.uniform(-0.2, 0.2, 3))}" quat="{_v(_unit_quat(rng))}">',
+           _inertial(rng)]
+    for i in range(n):
+        xml.append(f'<body name="b{i}" pos="{_v(rng.uniform(-0.3, 0.3, 3))}" quat="{_v(_unit_quat(rng))}">')
+        xml.append(f'<joint name="j{i}" type="hinge" axis="{_v(axes[rng.integers(6)])}" '
+                   f'pos="{_v(rng.uniform(-0.1, 0.1, 3))}" ref="{rng.uniform(-1, 1):.17g}"/>')
+        xml.append(_inertial(rng))
+        if i == 2:
+            xml.append(f'<body name="flange" pos="{_v(rng.uniform(-0.2, 0.2, 3))}" quat="{_v(_unit_quat(rng))}">')
+            xml.append(_inertial(rng))
+    xml.append(f'<body name="tool" pos="{_v(rng.uniform(-0.1, 0.1, 3))}" quat="{_v(_unit_quat(rng))}">')
+    xml.append(_inertial(rng))
+    xml.append(f'<site name="tip" pos="{_v(rng.uniform(-0.1, 0.1, 3))}"/>')
+    xml.append("</body>" * (n + 3))  # tool, flange, the n links, base
+    return ('<mujoco><compiler angle="radian"/><option gravity="0.4 -0.7 -9.81"/><worldbody>' + "".join(xml)
+            + "</worldbody></mujoco>")
+
+
+@pytest.fixture(scope="module")
+def random_model():
+    return mujoco.MjModel.from_xml_string(random_chain_xml(12))
+
+
+@pytest.fixture(scope="module")
+def random_chain(random_model):
+    return chain_from_model(random_model, "tip")
+
+
+@pytest.fixture(scope="module")
+def paper_model():
+    return build_model(PAPER_ARM)
+
+
+# -- the paper's arm -------------------------------------------------------------------------
+
+def test_paper_arm_matches_closed_form_and_mujoco(paper_model):
+    # The paper arm's payload is a body welded to link3, which chain_from_model folds into the
+    # last link: the chain's own payload stays 0 and is not added again.
+    chain = chain_from_model(paper_model, EE_SITE)
+    assert chain.n == 3 and chain.payload == 0.0
+    np.testing.assert_array_equal(chain.mass, [0.9, 1.2, 1.0 + PAPER_ARM.payload])
+    q, qd, qdd = _states(np.random.default_rng(1), 1000, 3)
+    tau = ch.inverse_dynamics(q, qd, qdd, chain)
+    assert np.abs(tau - dynamics.inverse_dynamics(q, qd, qdd, PAPER_ARM)).max() <= TAU_TOL
+    assert np.abs(tau - _mj_inverse(paper_model, q, qd, qdd)).max() <= TAU_TOL
+    assert np.abs(ch.mass_matrix(q, chain) - _mj_mass(paper_model, q)).max() <= MASS_TOL
+    assert np.abs(ch.mass_matrix(q, chain) - dynamics.mass_matrix(q, PAPER_ARM)).max() <= MASS_TOL
+    assert np.abs(ch.gravity_torque(q, chain) - dynamics.gravity_torque(q, PAPER_ARM)).max() <= TAU_TOL
+
+
+def test_paper_arm_payload_added_by_the_caller():
+    # Without the payload body's mass, the same 2 kg given as the chain's payload at the site.
+    empty = build_model(dataclasses.replace(PAPER_ARM, payload=0.0))
+    chain = chain_from_model(empty, EE_SITE).replace(payload=PAPER_ARM.payload)
+    np.testing.assert_array_equal(chain.site, [0.0, 0.0, PAPER_ARM.lengths[2]])
+    q, qd, qdd = _states(np.random.default_rng(2), 200, 3)
+    expected = dynamics.inverse_dynamics(q, qd, qdd, PAPER_ARM)
+    assert np.abs(ch.inverse_dynamics(q, qd, qdd, chain) - expected).max() <= TAU_TOL
+
+
+# -- the random 6-joint chain ----------------------------------------------------------------
+
+def test_random_chain_matches_mujoco(random_model, random_chain):
+    assert random_chain.n == 6
+    off_diagonal = random_chain.inertia - np.eye(3) * np.diagonal(random_chain.inertia, axis1=1, axis2=2)[:, None]
+    assert np.all(np.abs(off_diagonal).max(axis=(1, 2)) > 1e-4)  # the tensors really are full
+    q, qd, qdd = _states(np.random.default_rng(3), 1000, 6)
+    _assert_torques(ch.inverse_dynamics(q, qd, qdd, random_chain), _mj_inverse(random_model, q, qd, qdd))
+    assert np.abs(ch.mass_matrix(q, random_chain) - _mj_mass(random_model, q)).max() <= MASS_TOL
+
+
+def test_random_chain_site_position(random_model, random_chain):
+    q = np.random.default_rng(4).uniform(-3, 3, (50, 6))
+    d = mujoco.MjData(random_model)
+    expected = np.empty((50, 3))
+    for k in range(50):
+        d.qpos[:] = q[k]
+        mujoco.mj_kinematics(random_model, d)
+        expected[k] = d.site_xpos[random_model.site("tip").id]
+    # positions of ~1 m, round-off ~1e-16 m
+    assert np.abs(ch.site_position(q, random_chain) - expected).max() <= 1e-12
+
+
+def test_energy_balance(random_chain):
+    """dE/dt = q̇·τ along a smooth trajectory: the torque's power is what changes kinetic plus
+    potential energy."""
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-1, 1, 6), rng.uniform(0.5, 1.5, 6)
+    w, phi = rng.uniform(0.5, 2.0, 6), rng.uniform(0, 2 * np.pi, 6)
+    t = np.linspace(0.0, 3.0, 61)
+    h = 1e-3  # step of the difference quotient [s]
+
+    def state(t):
+        t = np.asarray(t)[..., None]
+        return (a + b * np.sin(w * t + phi), b * w * np.cos(w * t + phi), -b * w * w * np.sin(w * t + phi))
+
+    def energy(t):
+        q, qd, _ = state(t)
+        return ch.kinetic_energy(q, qd, random_chain) + ch.potential_energy(q, random_chain)
+
+    # 4th-order central difference. Here E reaches ~250 J and the power ~140 W. Truncation
+    # h⁴/30·|E⁽⁵⁾|, with |E⁽⁵⁾| up to ~E·(2ω)⁵, is ~1e-9 W at h = 1e-3 s (measured: 9e-10 W;
+    # 7e-8 W at h = 3e-3, 9e-6 W at h = 1e-2, the h⁴ law); round-off is ~1.5·eps·E/h ~ 1e-10 W.
+    # 1e-7 W is two orders above both, 1e-9 of the power, and far below a modelling error
+    # (dropping the velocity terms of τ gives ~8 W).
+    dedt = (-energy(t + 2 * h) + 8 * energy(t + h) - 8 * energy(t - h) + energy(t - 2 * h)) / (12 * h)
+    q, qd, qdd = state(t)
+    power = np.sum(qd * ch.inverse_dynamics(q, qd, qdd, random_chain), axis=-1)
+    assert np.abs(power).max() > 1.0  # the test has something to balance
+    assert np.abs(dedt - power).max() <= 1e-7
+
+
+def test_batched_equals_one_at_a_time(random_chain):
+    q, qd, qdd = (a.reshape(4, 5, 6) for a in _states(np.random.default_rng(6), 20, 6))
+    tau = ch.inverse_dynamics(q, qd, qdd, random_chain)
+    mass = ch.mass_matrix(q, random_chain)
+    assert tau.shape == (4, 5, 6) and mass.shape == (4, 5, 6, 6)
+    for i in range(4):
+        for j in range(5):
+            np.testing.assert_array_equal(ch.inverse_dynamics(q[i, j], qd[i, j], qdd[i, j], random_chain), tau[i, j])
+            np.testing.assert_array_equal(ch.mass_matrix(q[i, j], random_chain), mass[i, j])
+    # broadcasting: one pose, many accelerations
+    np.testing.assert_array_equal(ch.inverse_dynamics(q[0, 0], qd[0, 0], qdd, random_chain)[0, 0], tau[0, 0])
+
+
+def test_python_kernel_matches_compiled(random_chain):
+    # the kernels' plain Python (numba's py_func) gives the same torques: the compiled code is
+    # the algorithm as written (no fastmath; the same operations, so round-off only)
+    q, qd, qdd = _states(np.random.default_rng(7), 5, 6)
+    out = np.empty_like(q)
+    ch._inverse_batch.py_func(q, qd, qdd, *ch._prepared(random_chain), out)
+    assert np.abs(out - ch.inverse_dynamics(q, qd, qdd, random_chain)).max() <= 1e-12
+
+
+@pytest.mark.skipif(not UR5E_XML.exists(), reason=f"{UR5E_XML} not written yet")
+def test_ur5e_matches_mujoco():
+    model = mujoco.MjModel.from_xml_path(str(UR5E_XML))
+    depth = [0] * model.nbody
+    for b in range(1, model.nbody):
+        depth[b] = depth[model.body_parentid[b]] + 1
+    site = max(range(model.nsite), key=lambda s: depth[model.site_bodyid[s]])
+    chain = chain_from_model(model, model.site(site).name)
+    q, qd, qdd = _states(np.random.default_rng(8), 1000, chain.n)
+    # UR5e's model may have armature or damping, which the chain leaves out; compare without
+    for j in range(model.njnt):
+        model.dof_armature[j] = model.dof_damping[j] = model.dof_frictionloss[j] = 0.0
+    _assert_torques(ch.inverse_dynamics(q, qd, qdd, chain), _mj_inverse(model, q, qd, qdd))
+    assert np.abs(ch.mass_matrix(q, chain) - _mj_mass(model, q)).max() <= MASS_TOL
+
+
+# -- refusals --------------------------------------------------------------------------------
+
+def _one_body(joints: str, extra: str = "") -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(
+        f'<mujoco><worldbody><body name="a">{joints}<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
+        f'<site name="s"/>{extra}</body></worldbody></mujoco>')
+
+
+@pytest.mark.parametrize(("joints", "extra", "field", "words"), [
+    ('<joint name="x" type="slide"/>', "", "robot.mjcf: joint 'x'", "must be a hinge"),
+    ('<joint name="x"/><joint name="y"/>', "", "robot.mjcf: body 'a'", "exactly one hinge"),
+    ('<joint name="x"/>', '<body name="arm2"><joint name="y"/><inertial pos="0 0 0" mass="1" '
+     'diaginertia="1 1 1"/></body>', "robot.mjcf: joint 'y'", "not on the chain"),
+    ('<freejoint name="x"/>', "", "robot.mjcf: joint 'x'", "must be a hinge"),
+    ("", "", "robot.mjcf: site 's'", "no joint"),
+])
+def test_refuses_what_is_not_a_chain_of_hinges(joints, extra, field, words):
+    with pytest.raises(InputError) as e:
+        chain_from_model(_one_body(joints, extra), "s")
+    assert e.value.field == field and words in e.value.reason
+
+
+def test_refuses_a_missing_site(random_model):
+    with pytest.raises(InputError, match="site 'nope': missing"):
+        chain_from_model(random_model, "nope")
+
+
+def test_chain_validates_its_fields(random_chain):
+    with pytest.raises(InputError) as e:
+        random_chain.replace(com=np.zeros((5, 3)))
+    assert e.value.field == "com"
+    with pytest.raises(InputError) as e:
+        random_chain.replace(gravity=[0.0, 0.0, np.nan])
+    assert e.value.field == "gravity"
+    with pytest.raises(InputError) as e:
+        random_chain.replace(axis=2 * random_chain.axis)
+    assert e.value.field == "axis"
+    with pytest.raises(InputError) as e:
+        random_chain.replace(payload=-1.0)
+    assert e.value.field == "payload"
+    with pytest.raises(InputError) as e:
+        ch.inverse_dynamics(np.zeros(5), np.zeros(6), np.zeros(6), random_chain)
+    assert e.value.field == "q"
+    assert not random_chain.mass.flags.writeable
