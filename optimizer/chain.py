@@ -1,26 +1,17 @@
 """Analytic dynamics of a general serial chain of hinge joints: recursive Newton-Euler.
 
-The chain is described by :class:`Chain`, a plain set of arrays (body offsets and orientations,
-joint axes and anchors, masses, centres of mass, full inertia tensors, gravity, a payload point
-mass at a site). ``workcycle.sim.chain_model.chain_from_model`` reads it from a compiled MuJoCo
-model; this module never imports mujoco.
-
-Kinematics (MuJoCo's convention): body i is a child of body i-1 (body 0 of the base, which is
-the world frame). At q_i = 0 its frame sits at ``pos[i]`` with orientation ``quat[i]`` in its
-parent's frame; joint i turns it by q_i about ``axis[i]`` through the point ``anchor[i]``, both
-in body i's frame. So the pose of body i in its parent is
-
-    T(pos_i, quat_i) · Trans(anchor_i) · Rot(axis_i, q_i) · Trans(-anchor_i).
+:class:`Chain` is the plain description (body offsets and orientations, joint axes and anchors,
+masses, centres of mass, full inertia tensors, gravity, a payload at a site);
+``workcycle.sim.chain_model.chain_from_model`` reads it from a MuJoCo model. This module never
+imports mujoco. Kinematics follow MuJoCo: body i (child of body i-1; body 0 of the base, the
+world frame) sits in its parent at T(pos_i, quat_i)·Trans(anchor_i)·Rot(axis_i, q_i)·Trans(-anchor_i).
 
 The recursion runs in the base frame: the forward pass carries each body's angular velocity and
-acceleration and the linear acceleration of its joint anchor (gravity enters as an upward
-acceleration of the base); the backward pass sums forces and moments about each anchor, and the
-torque is the moment's component along the joint axis. The payload is folded once into the last
-body's mass, centre of mass and inertia (:func:`_prepared`).
-
-All functions are batched over leading axes and run a numba kernel (``cache=True``) over the
-flattened batch; each sample is computed on its own, so a batch gives the same bits as its
-samples one at a time.
+acceleration and the acceleration of its joint anchor (gravity as an upward acceleration of the
+base); the backward pass sums forces and moments about each anchor, and the torque is the moment
+along the joint axis. The payload is folded into the last body once (:func:`_prepared`).
+Functions are batched over leading axes, and run numba kernels (``cache=True``) over the flattened
+batch, each sample on its own: a batch gives the same bits as its samples one at a time.
 """
 
 from __future__ import annotations
@@ -38,11 +29,9 @@ __all__ = [
     "Chain",
     "gravity_torque",
     "inverse_dynamics",
-    "kinetic_energy",
     "mass_matrix",
-    "potential_energy",
+    "positions",
     "quat_to_matrix",
-    "site_position",
 ]
 
 #: How far from 1 the norm of a joint axis or a body quaternion may be. MuJoCo normalises both
@@ -63,19 +52,11 @@ def quat_to_matrix(quat) -> np.ndarray:
     Returns:
       (..., 3, 3) rotation matrices R, mapping child-frame vectors into the parent frame.
     """
-    q = np.asarray(quat, dtype=float)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - w * z)
-    out[..., 0, 2] = 2 * (x * z + w * y)
-    out[..., 1, 0] = 2 * (x * y + w * z)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - w * x)
-    out[..., 2, 0] = 2 * (x * z - w * y)
-    out[..., 2, 1] = 2 * (y * z + w * x)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
+    w, x, y, z = np.moveaxis(np.asarray(quat, dtype=float), -1, 0)
+    rows = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    return np.moveaxis(np.array(rows), (0, 1), (-2, -1))
 
 
 def _frozen(name: str, value, shape: tuple) -> np.ndarray:
@@ -144,8 +125,7 @@ class Chain:
         object.__setattr__(self, "payload", payload)
 
     @property
-    def n(self) -> int:
-        """The number of joints."""
+    def n(self) -> int:  # the number of joints
         return self.mass.size
 
     def replace(self, **changes) -> Chain:
@@ -153,25 +133,24 @@ class Chain:
         return dataclasses.replace(self, **changes)
 
 
-# ---------------------------------------------------------------------------------------------
 # The arrays the kernels use: the payload folded into the last body, rotations as matrices.
 
 @functools.lru_cache(maxsize=32)
 def _prepared_cached(chain: Chain):
     r0 = np.ascontiguousarray(quat_to_matrix(chain.quat))
-    mass = chain.mass.copy()
-    com = chain.com.copy()
-    inertia = chain.inertia.copy()
-    mp = chain.payload
+    mass, com, inertia, mp = chain.mass.copy(), chain.com.copy(), chain.inertia.copy(), chain.payload
     if mp > 0:  # a point mass at the site joins the last body (parallel axis theorem)
-        m0, c0 = mass[-1], com[-1]
-        mt = m0 + mp
+        m0, c0, mt = mass[-1], com[-1], mass[-1] + mp
         ct = (m0 * c0 + mp * chain.site) / mt
         d0, dp = c0 - ct, chain.site - ct
         inertia[-1] = (inertia[-1] + m0 * (d0 @ d0 * np.eye(3) - np.outer(d0, d0))
                        + mp * (dp @ dp * np.eye(3) - np.outer(dp, dp)))
         mass[-1], com[-1] = mt, ct
-    arrays = (r0, chain.pos, chain.axis, chain.anchor, mass, com, inertia, chain.gravity)
+    # Rodrigues, Rot(a, q) = 1 + sin q·K + (1 - cos q)·K² with K = [a]×: r0·Rot = r0 + s·r0K + v·r0K².
+    kx = np.cross(chain.axis[:, None, :], -np.eye(3)[None])  # kx[i] @ v = axis_i × v
+    rk = np.stack([r0, r0 @ kx, r0 @ kx @ kx], axis=1)
+    pa = chain.pos + np.einsum("iab,ib->ia", r0, chain.anchor)  # the anchor in the parent's frame
+    arrays = (rk, pa, chain.axis, chain.anchor, mass, com, inertia, chain.gravity)
     return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
 
 
@@ -181,7 +160,6 @@ def _prepared(chain: Chain):
     return _prepared_cached(chain)
 
 
-# ---------------------------------------------------------------------------------------------
 # Kernels. Per sample: _kinematics fills base-frame axes z, anchors p, centres of mass c and
 # inertias I (and rotations R); _rnea runs the two passes on them.
 
@@ -190,77 +168,75 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
+@numba.njit(cache=True, inline="always")
+def _mm(a, b):
+    """The product of two row-major 3×3 matrices held as 9-tuples."""
+    return (a[0] * b[0] + a[1] * b[3] + a[2] * b[6], a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+            a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
+            a[3] * b[0] + a[4] * b[3] + a[5] * b[6], a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
+            a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+            a[6] * b[0] + a[7] * b[3] + a[8] * b[6], a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+            a[6] * b[2] + a[7] * b[5] + a[8] * b[8])
+
+
+@numba.njit(cache=True, inline="always")
+def _mv(a, x0, x1, x2):
+    """A row-major 3×3 matrix (9-tuple) times a vector."""
+    return (a[0] * x0 + a[1] * x1 + a[2] * x2, a[3] * x0 + a[4] * x1 + a[5] * x2,
+            a[6] * x0 + a[7] * x1 + a[8] * x2)
+
+
 @numba.njit(cache=True)
-def _kinematics(q, k, r0, p0, axis, anchor, com, inertia, R, z, p, c, kc, iw, o, work):
+def _kinematics(q, k, rk, pa, axis, anchor, com, inertia, R, z, p, c, kc, iw):
     """Base-frame pose of every body at q[k] (n,): R (n,3,3) rotation, z (n,3) joint axis,
-    p (n,3) joint anchor, c[kc] (n,3) centre of mass, iw (n,3,3) inertia about the centre of mass,
-    o (n,3) origin; work (3,3,3) is scratch."""
-    # Every array is indexed in full, never sliced: a view costs a reference count, which
-    # threads sharing an array contend for. work[0]: body i's rotation in its parent; work[1]:
-    # R·I; work[2, 0]: joint i's anchor in the parent frame.
+    p (n,3) joint anchor, c[kc] (n,3) centre of mass, iw (n,3,3) inertia about the centre of
+    mass. rk, pa: from _prepared. Matrices are carried as tuples of scalars (registers)."""
     n = q.shape[1]
+    rp = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)  # the parent's rotation, origin
+    o0 = o1 = o2 = 0.0
     for i in range(n):
         ax0, ax1, ax2 = axis[i, 0], axis[i, 1], axis[i, 2]
-        s = math.sin(q[k, i])
-        cq = math.cos(q[k, i])
-        v = 1.0 - cq
-        # Rodrigues: the joint's rotation in body i's frame
-        rj00 = cq + v * ax0 * ax0
-        rj01 = v * ax0 * ax1 - s * ax2
-        rj02 = v * ax0 * ax2 + s * ax1
-        rj10 = v * ax1 * ax0 + s * ax2
-        rj11 = cq + v * ax1 * ax1
-        rj12 = v * ax1 * ax2 - s * ax0
-        rj20 = v * ax2 * ax0 - s * ax1
-        rj21 = v * ax2 * ax1 + s * ax0
-        rj22 = cq + v * ax2 * ax2
-        # rl = r0_i · rj
-        for a in range(3):
-            b0, b1, b2 = r0[i, a, 0], r0[i, a, 1], r0[i, a, 2]
-            work[0, a, 0] = b0 * rj00 + b1 * rj10 + b2 * rj20
-            work[0, a, 1] = b0 * rj01 + b1 * rj11 + b2 * rj21
-            work[0, a, 2] = b0 * rj02 + b1 * rj12 + b2 * rj22
-        # the anchor in the parent frame does not move with q: pos + r0·anchor
-        for a in range(3):
-            work[2, 0, a] = (p0[i, a] + r0[i, a, 0] * anchor[i, 0] + r0[i, a, 1] * anchor[i, 1]
-                             + r0[i, a, 2] * anchor[i, 2])
-        # into the base frame through the parent's pose (the base itself for i = 0)
-        if i == 0:
-            for a in range(3):
-                p[i, a] = work[2, 0, a]
-                for b in range(3):
-                    R[i, a, b] = work[0, a, b]
-        else:
-            for a in range(3):
-                p[i, a] = (o[i - 1, a] + R[i - 1, a, 0] * work[2, 0, 0] + R[i - 1, a, 1] * work[2, 0, 1]
-                           + R[i - 1, a, 2] * work[2, 0, 2])
-                for b in range(3):
-                    R[i, a, b] = (R[i - 1, a, 0] * work[0, 0, b] + R[i - 1, a, 1] * work[0, 1, b]
-                                  + R[i - 1, a, 2] * work[0, 2, b])
-        d0 = com[i, 0] - anchor[i, 0]
-        d1 = com[i, 1] - anchor[i, 1]
-        d2 = com[i, 2] - anchor[i, 2]
-        for a in range(3):
-            z[i, a] = R[i, a, 0] * ax0 + R[i, a, 1] * ax1 + R[i, a, 2] * ax2
-            # the centre of mass: anchor + R·(com - anchor); the origin: anchor - R·anchor
-            c[kc, i, a] = p[i, a] + R[i, a, 0] * d0 + R[i, a, 1] * d1 + R[i, a, 2] * d2
-            o[i, a] = p[i, a] - (R[i, a, 0] * anchor[i, 0] + R[i, a, 1] * anchor[i, 1] + R[i, a, 2] * anchor[i, 2])
+        s, v = math.sin(q[k, i]), 1.0 - math.cos(q[k, i])
+        # body i's rotation in its parent: r0·Rot(axis, q) (see _prepared)
+        rl = (rk[i, 0, 0, 0] + s * rk[i, 1, 0, 0] + v * rk[i, 2, 0, 0],
+              rk[i, 0, 0, 1] + s * rk[i, 1, 0, 1] + v * rk[i, 2, 0, 1],
+              rk[i, 0, 0, 2] + s * rk[i, 1, 0, 2] + v * rk[i, 2, 0, 2],
+              rk[i, 0, 1, 0] + s * rk[i, 1, 1, 0] + v * rk[i, 2, 1, 0],
+              rk[i, 0, 1, 1] + s * rk[i, 1, 1, 1] + v * rk[i, 2, 1, 1],
+              rk[i, 0, 1, 2] + s * rk[i, 1, 1, 2] + v * rk[i, 2, 1, 2],
+              rk[i, 0, 2, 0] + s * rk[i, 1, 2, 0] + v * rk[i, 2, 2, 0],
+              rk[i, 0, 2, 1] + s * rk[i, 1, 2, 1] + v * rk[i, 2, 2, 1],
+              rk[i, 0, 2, 2] + s * rk[i, 1, 2, 2] + v * rk[i, 2, 2, 2])
+        an0, an1, an2 = anchor[i, 0], anchor[i, 1], anchor[i, 2]
+        # the anchor does not move with q_i: pa in the parent, into the base frame
+        u0, u1, u2 = _mv(rp, pa[i, 0], pa[i, 1], pa[i, 2])
+        pa0, pa1, pa2 = o0 + u0, o1 + u1, o2 + u2
+        ri = _mm(rp, rl)
+        z0, z1, z2 = _mv(ri, ax0, ax1, ax2)
+        # the centre of mass: anchor + R·(com - anchor); the origin: anchor - R·anchor
+        d0, d1, d2 = _mv(ri, com[i, 0] - an0, com[i, 1] - an1, com[i, 2] - an2)
+        e0, e1, e2 = _mv(ri, an0, an1, an2)
+        o0, o1, o2 = pa0 - e0, pa1 - e1, pa2 - e2
+        p[i, 0], p[i, 1], p[i, 2] = pa0, pa1, pa2
+        z[i, 0], z[i, 1], z[i, 2] = z0, z1, z2
+        c[kc, i, 0], c[kc, i, 1], c[kc, i, 2] = pa0 + d0, pa1 + d1, pa2 + d2
         # iw = ri · I · riᵀ
+        ib = (inertia[i, 0, 0], inertia[i, 0, 1], inertia[i, 0, 2], inertia[i, 1, 0], inertia[i, 1, 1],
+              inertia[i, 1, 2], inertia[i, 2, 0], inertia[i, 2, 1], inertia[i, 2, 2])
+        rt = (ri[0], ri[3], ri[6], ri[1], ri[4], ri[7], ri[2], ri[5], ri[8])
+        w = _mm(_mm(ri, ib), rt)
         for a in range(3):
             for b in range(3):
-                work[1, a, b] = (R[i, a, 0] * inertia[i, 0, b] + R[i, a, 1] * inertia[i, 1, b]
-                                 + R[i, a, 2] * inertia[i, 2, b])
-        for a in range(3):
-            for b in range(3):
-                iw[i, a, b] = work[1, a, 0] * R[i, b, 0] + work[1, a, 1] * R[i, b, 1] + work[1, a, 2] * R[i, b, 2]
+                iw[i, a, b] = w[3 * a + b]
+                R[i, a, b] = ri[3 * a + b]
+        rp = ri
 
 
 @numba.njit(cache=True)
 def _rnea(qd, qdd, k, g, mass, z, p, c, kc, iw, tau, kt, f, mom):
     """The Newton-Euler passes at one pose (from _kinematics, centres of mass c[kc]): tau[kt]
     (n,) [N·m] for joint rates qd[k] (n,), accelerations qdd[k] (n,) and gravity g (3,) in the
-    base frame. Scratch: f (n,3), the
-    net force on each body [N], and mom (n,3), the net moment about its anchor [N·m]."""
+    base frame. Scratch: f (n,3) net force on each body [N], mom (n,3) moment about its anchor."""
     n = qd.shape[1]
     w0 = w1 = w2 = 0.0  # the parent's angular velocity, acceleration, anchor acceleration
     al0 = al1 = al2 = 0.0
@@ -274,17 +250,13 @@ def _rnea(qd, qdd, k, g, mass, z, p, c, kc, iw, tau, kt, f, mom):
             x0, x1, x2 = _cross(al0, al1, al2, r0_, r1_, r2_)
             y0, y1, y2 = _cross(w0, w1, w2, r0_, r1_, r2_)
             u0, u1, u2 = _cross(w0, w1, w2, y0, y1, y2)
-            a0 += x0 + u0
-            a1 += x1 + u1
-            a2 += x2 + u2
+            a0, a1, a2 = a0 + x0 + u0, a1 + x1 + u1, a2 + x2 + u2
         # ω = ω_p + z q̇;  α = α_p + z q̈ + ω_p × z q̇
         e0, e1, e2 = _cross(w0, w1, w2, z0, z1, z2)
         al0 += z0 * qdd[k, i] + e0 * qd[k, i]
         al1 += z1 * qdd[k, i] + e1 * qd[k, i]
         al2 += z2 * qdd[k, i] + e2 * qd[k, i]
-        w0 += z0 * qd[k, i]
-        w1 += z1 * qd[k, i]
-        w2 += z2 * qd[k, i]
+        w0, w1, w2 = w0 + z0 * qd[k, i], w1 + z1 * qd[k, i], w2 + z2 * qd[k, i]
         pp0, pp1, pp2 = p[i, 0], p[i, 1], p[i, 2]
         # the centre of mass: a_c = a + α × r + ω × (ω × r); F = m a_c
         r0_, r1_, r2_ = c[kc, i, 0] - pp0, c[kc, i, 1] - pp1, c[kc, i, 2] - pp2
@@ -307,12 +279,9 @@ def _rnea(qd, qdd, k, g, mass, z, p, c, kc, iw, tau, kt, f, mom):
         if i < n - 1:  # the child's force and its moment, carried from its anchor to ours
             d0, d1, d2 = p[i + 1, 0] - p[i, 0], p[i + 1, 1] - p[i, 1], p[i + 1, 2] - p[i, 2]
             k0, k1, k2 = _cross(d0, d1, d2, f[i + 1, 0], f[i + 1, 1], f[i + 1, 2])
-            mom[i, 0] += mom[i + 1, 0] + k0
-            mom[i, 1] += mom[i + 1, 1] + k1
-            mom[i, 2] += mom[i + 1, 2] + k2
-            f[i, 0] += f[i + 1, 0]
-            f[i, 1] += f[i + 1, 1]
-            f[i, 2] += f[i + 1, 2]
+            for a, ka in ((0, k0), (1, k1), (2, k2)):
+                mom[i, a] += mom[i + 1, a] + ka
+                f[i, a] += f[i + 1, a]
         tau[kt, i] = z[i, 0] * mom[i, 0] + z[i, 1] * mom[i, 1] + z[i, 2] * mom[i, 2]
 
 
@@ -323,53 +292,45 @@ _BLOCK = 256
 @numba.njit(cache=True)
 def _scratch(n):
     return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((1, n, 3)),
-            np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((3, 3, 3)), np.empty((n, 3)), np.empty((n, 3)))
+            np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)))
 
 
 @numba.njit(cache=True, parallel=True)
-def _inverse_batch(q, qd, qdd, r0, p0, axis, anchor, mass, com, inertia, g, out):
+def _inverse_batch(q, qd, qdd, rk, pa, axis, anchor, mass, com, inertia, g, out):
     m, n = q.shape
     for blk in numba.prange((m + _BLOCK - 1) // _BLOCK):
-        R, z, p, c, iw, o, work, f, mom = _scratch(n)
+        R, z, p, c, iw, f, mom = _scratch(n)
         for k in range(blk * _BLOCK, min(m, (blk + 1) * _BLOCK)):
-            _kinematics(q, k, r0, p0, axis, anchor, com, inertia, R, z, p, c, 0, iw, o, work)
+            _kinematics(q, k, rk, pa, axis, anchor, com, inertia, R, z, p, c, 0, iw)
             _rnea(qd, qdd, k, g, mass, z, p, c, 0, iw, out, k, f, mom)
 
 
 @numba.njit(cache=True, parallel=True)
-def _mass_batch(q, r0, p0, axis, anchor, mass, com, inertia, out):
+def _mass_batch(q, rk, pa, axis, anchor, mass, com, inertia, out):
     """out[k] (n, n): column j is the torque of a unit q̈_j at rest without gravity."""
     m, n = q.shape
     for blk in numba.prange((m + _BLOCK - 1) // _BLOCK):
-        R, z, p, c, iw, o, work, f, mom = _scratch(n)
-        zero = np.zeros((n, n))  # rows indexed like unit's
-        unit = np.zeros((n, n))
-        for j in range(n):
-            unit[j, j] = 1.0
-        g0 = np.zeros(3)
-        col = np.empty((1, n))
+        R, z, p, c, iw, f, mom = _scratch(n)
+        zero, unit, g0, col = np.zeros((n, n)), np.eye(n), np.zeros(3), np.empty((1, n))  # row j: q̇, q̈
         for k in range(blk * _BLOCK, min(m, (blk + 1) * _BLOCK)):
-            _kinematics(q, k, r0, p0, axis, anchor, com, inertia, R, z, p, c, 0, iw, o, work)
+            _kinematics(q, k, rk, pa, axis, anchor, com, inertia, R, z, p, c, 0, iw)
             for j in range(n):
                 _rnea(zero, unit, j, g0, mass, z, p, c, 0, iw, col, 0, f, mom)
                 for i in range(n):
                     out[k, i, j] = col[0, i]
-            # symmetric to round-off already; make it exact (the mean of the two triangles)
-            for i in range(n):
+            for i in range(n):  # symmetric to round-off already; exactly: the triangles' mean
                 for j in range(i + 1, n):
-                    s = 0.5 * (out[k, i, j] + out[k, j, i])
-                    out[k, i, j] = s
-                    out[k, j, i] = s
+                    out[k, i, j] = out[k, j, i] = 0.5 * (out[k, i, j] + out[k, j, i])
 
 
 @numba.njit(cache=True, parallel=True)
-def _poses_batch(q, r0, p0, axis, anchor, com, inertia, site, c_out, site_out):
+def _poses_batch(q, rk, pa, axis, anchor, com, inertia, site, c_out, site_out):
     """Base-frame centres of mass c_out (m, n, 3) and the site site_out (m, 3)."""
     m, n = q.shape
     for blk in numba.prange((m + _BLOCK - 1) // _BLOCK):
-        R, z, p, c, iw, o, work, f, mom = _scratch(n)
+        R, z, p, c, iw, f, mom = _scratch(n)
         for k in range(blk * _BLOCK, min(m, (blk + 1) * _BLOCK)):
-            _kinematics(q, k, r0, p0, axis, anchor, com, inertia, R, z, p, c_out, k, iw, o, work)
+            _kinematics(q, k, rk, pa, axis, anchor, com, inertia, R, z, p, c_out, k, iw)
             for a in range(3):
                 d = 0.0
                 for b in range(3):
@@ -377,7 +338,6 @@ def _poses_batch(q, r0, p0, axis, anchor, com, inertia, site, c_out, site_out):
                 site_out[k, a] = p[n - 1, a] + d
 
 
-# ---------------------------------------------------------------------------------------------
 # Public functions.
 
 def _states(chain: Chain, **arrays) -> tuple[tuple, list[np.ndarray]]:
@@ -402,38 +362,28 @@ def inverse_dynamics(q, qd, qdd, chain: Chain) -> np.ndarray:
     """Joint torques that produce a motion (recursive Newton-Euler, gravity and payload included).
 
     Args:
-      q: (..., n) joint angles [rad].
-      qd: (..., n) joint velocities [rad/s].
-      qdd: (..., n) joint accelerations [rad/s²]. The three broadcast together.
-      chain: the chain.
+      q, qd, qdd: (..., n) joint angles [rad], velocities [rad/s], accelerations [rad/s²]; they
+        broadcast together.
     Returns:
       (..., n) joint torques [N·m]: M(q)·q̈ + c(q, q̇) + g(q) (MuJoCo's ``qfrc_inverse`` for a
       model without armature, damping, friction or contacts).
     """
-    r0, p0, axis, anchor, mass, com, inertia, g = _prepared(chain)
+    rk, pa, axis, anchor, mass, com, inertia, g = _prepared(chain)
     batch, (q, qd, qdd) = _states(chain, q=q, qd=qd, qdd=qdd)
     out = np.empty_like(q)
     if q.shape[0]:
-        _inverse_batch(q, qd, qdd, r0, p0, axis, anchor, mass, com, inertia, g, out)
+        _inverse_batch(q, qd, qdd, rk, pa, axis, anchor, mass, com, inertia, g, out)
     return out.reshape(batch + (chain.n,))
 
 
 def gravity_torque(q, chain: Chain) -> np.ndarray:
-    """Torques that hold the chain still at q: g(q) = ∂V/∂q.
-
-    Args:
-      q: (..., n) joint angles [rad].
-    Returns:
-      (..., n) [N·m].
-    """
-    q = np.asarray(q, dtype=float)
-    zero = np.zeros_like(q)
+    """Torques g(q) = ∂V/∂q [N·m], (..., n), that hold the chain still at q (..., n) [rad]."""
+    zero = np.zeros_like(np.asarray(q, dtype=float))
     return inverse_dynamics(q, zero, zero, chain)
 
 
 def mass_matrix(q, chain: Chain) -> np.ndarray:
-    """Joint-space mass matrix, column by column: the torques of a unit acceleration of one joint
-    at rest without gravity.
+    """Joint-space mass matrix; column j is the torque of a unit q̈_j at rest without gravity.
 
     Args:
       q: (..., n) joint angles [rad].
@@ -441,56 +391,28 @@ def mass_matrix(q, chain: Chain) -> np.ndarray:
       (..., n, n) symmetric positive semi-definite mass matrix [kg·m²] (MuJoCo's ``mj_fullM``
       without armature).
     """
-    r0, p0, axis, anchor, mass, com, inertia, _ = _prepared(chain)
+    rk, pa, axis, anchor, mass, com, inertia, _ = _prepared(chain)
     batch, (q,) = _states(chain, q=q)
     out = np.empty((q.shape[0], chain.n, chain.n))
     if q.shape[0]:
-        _mass_batch(q, r0, p0, axis, anchor, mass, com, inertia, out)
+        _mass_batch(q, rk, pa, axis, anchor, mass, com, inertia, out)
     return out.reshape(batch + (chain.n, chain.n))
 
 
-def _poses(q, chain: Chain):
-    r0, p0, axis, anchor, mass, com, inertia, _ = _prepared(chain)
+def positions(q, chain: Chain) -> tuple[np.ndarray, np.ndarray]:
+    """Base-frame centres of mass and the site.
+
+    Args:
+      q: (..., n) joint angles [rad].
+    Returns:
+      (..., n, 3) the bodies' centres of mass (the last one's without the payload) [m], and
+      (..., 3) the site [m].
+    """
+    rk, pa, axis, anchor, _, _, _, _ = _prepared(chain)
     batch, (q,) = _states(chain, q=q)
     c = np.empty((q.shape[0], chain.n, 3))
     s = np.empty((q.shape[0], 3))
     if q.shape[0]:
-        _poses_batch(q, r0, p0, axis, anchor, com, inertia, np.ascontiguousarray(chain.site), c, s)
-    return batch, c, s, mass
-
-
-def site_position(q, chain: Chain) -> np.ndarray:
-    """The site's position in the base frame.
-
-    Args:
-      q: (..., n) joint angles [rad].
-    Returns:
-      (..., 3) [m].
-    """
-    batch, _, s, _ = _poses(q, chain)
-    return s.reshape(batch + (3,))
-
-
-def potential_energy(q, chain: Chain) -> np.ndarray:
-    """Gravitational potential energy −Σ mᵢ g·cᵢ (payload included), zero at the base origin.
-
-    Args:
-      q: (..., n) joint angles [rad].
-    Returns:
-      (...,) [J].
-    """
-    batch, c, _, mass = _poses(q, chain)  # mass and c: the payload is folded into the last body
-    return -(np.einsum("i,kij,j->k", mass, c, chain.gravity)).reshape(batch)
-
-
-def kinetic_energy(q, qd, chain: Chain) -> np.ndarray:
-    """Kinetic energy ½·q̇ᵀM(q)q̇.
-
-    Args:
-      q: (..., n) joint angles [rad]; qd: (..., n) joint velocities [rad/s].
-    Returns:
-      (...,) [J].
-    """
-    batch, (q, qd) = _states(chain, q=q, qd=qd)
-    m = mass_matrix(q, chain)
-    return (0.5 * np.einsum("ki,kij,kj->k", qd, m, qd)).reshape(batch)
+        _poses_batch(q, rk, pa, axis, anchor, np.ascontiguousarray(chain.com), np.ascontiguousarray(chain.inertia),
+                     np.ascontiguousarray(chain.site), c, s)
+    return c.reshape(batch + (chain.n, 3)), s.reshape(batch + (3,))

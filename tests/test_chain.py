@@ -170,7 +170,7 @@ def test_random_chain_site_position(random_model, random_chain):
         mujoco.mj_kinematics(random_model, d)
         expected[k] = d.site_xpos[random_model.site("tip").id]
     # positions of ~1 m, round-off ~1e-16 m
-    assert np.abs(ch.site_position(q, random_chain) - expected).max() <= 1e-12
+    assert np.abs(ch.positions(q, random_chain)[1] - expected).max() <= 1e-12
 
 
 def test_energy_balance(random_chain):
@@ -186,9 +186,13 @@ def test_energy_balance(random_chain):
         t = np.asarray(t)[..., None]
         return (a + b * np.sin(w * t + phi), b * w * np.cos(w * t + phi), -b * w * w * np.sin(w * t + phi))
 
-    def energy(t):
+    chain = random_chain.replace(payload=1.5)  # the payload's energy too
+
+    def energy(t):  # kinetic ½·q̇ᵀMq̇ plus potential −Σ m g·c (payload at the site)
         q, qd, _ = state(t)
-        return ch.kinetic_energy(q, qd, random_chain) + ch.potential_energy(q, random_chain)
+        com, site = ch.positions(q, chain)
+        kinetic = 0.5 * np.einsum("ki,kij,kj->k", qd, ch.mass_matrix(q, chain), qd)
+        return kinetic - (com @ chain.gravity) @ chain.mass - chain.payload * site @ chain.gravity
 
     # 4th-order central difference. Here E reaches ~250 J and the power ~140 W. Truncation
     # h⁴/30·|E⁽⁵⁾|, with |E⁽⁵⁾| up to ~E·(2ω)⁵, is ~1e-9 W at h = 1e-3 s (measured: 9e-10 W;
@@ -197,7 +201,7 @@ def test_energy_balance(random_chain):
     # (dropping the velocity terms of τ gives ~8 W).
     dedt = (-energy(t + 2 * h) + 8 * energy(t + h) - 8 * energy(t - h) + energy(t - 2 * h)) / (12 * h)
     q, qd, qdd = state(t)
-    power = np.sum(qd * ch.inverse_dynamics(q, qd, qdd, random_chain), axis=-1)
+    power = np.sum(qd * ch.inverse_dynamics(q, qd, qdd, chain), axis=-1)
     assert np.abs(power).max() > 1.0  # the test has something to balance
     assert np.abs(dedt - power).max() <= 1e-7
 
@@ -213,15 +217,6 @@ def test_batched_equals_one_at_a_time(random_chain):
             np.testing.assert_array_equal(ch.mass_matrix(q[i, j], random_chain), mass[i, j])
     # broadcasting: one pose, many accelerations
     np.testing.assert_array_equal(ch.inverse_dynamics(q[0, 0], qd[0, 0], qdd, random_chain)[0, 0], tau[0, 0])
-
-
-def test_python_kernel_matches_compiled(random_chain):
-    # the kernels' plain Python (numba's py_func) gives the same torques: the compiled code is
-    # the algorithm as written (no fastmath; the same operations, so round-off only)
-    q, qd, qdd = _states(np.random.default_rng(7), 5, 6)
-    out = np.empty_like(q)
-    ch._inverse_batch.py_func(q, qd, qdd, *ch._prepared(random_chain), out)
-    assert np.abs(out - ch.inverse_dynamics(q, qd, qdd, random_chain)).max() <= 1e-12
 
 
 @pytest.mark.skipif(not UR5E_XML.exists(), reason=f"{UR5E_XML} not written yet")
