@@ -24,12 +24,8 @@ from workcycle.optimizer.names import x_form
 from workcycle.optimizer.scenario import Scenario
 from workcycle.optimizer.search import optimize
 
-__all__ = ["load_scenario", "parse_x", "read_result", "read_result_x", "check_fingerprint",
-           "evaluation_report", "run_search", "optimization_report", "MAX_RESULT_BYTES"]
-
-#: Largest result file read by :func:`read_result_x` [bytes] (the one file guard's cap).
-MAX_RESULT_BYTES = files.MAX_RESULT_BYTES
-
+__all__ = ["load_scenario", "parse_x", "read_result", "check_fingerprint",
+           "evaluation_report", "run_search", "optimization_report"]
 
 def load_scenario(path: str | Path | None) -> Scenario:
     """Load a scenario (a path, a shipped name or None for the paper's), reading the arm and
@@ -78,7 +74,7 @@ def read_result(path: str | Path, dim: int = 6, field: str = "result") -> tuple[
         fingerprint that is not a string.
     """
     p = Path(path)
-    text = files.read_text(p, field, MAX_RESULT_BYTES)
+    text = files.read_text(p, field, files.MAX_RESULT_BYTES)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
@@ -96,15 +92,6 @@ def read_result(path: str | Path, dim: int = 6, field: str = "result") -> tuple[
     if fp is not None and not isinstance(fp, str):
         raise InputError(field, f"fingerprint in {str(p)!r} must be a string, got {str(fp)[:80]}")
     return np.array(x, dtype=float), fp
-
-
-def read_result_x(path: str | Path, dim: int = 6, field: str = "result") -> np.ndarray:
-    """x from a JSON file with a key "x" (:func:`read_result` without the fingerprint).
-
-    Raises:
-      InputError: as :func:`read_result`.
-    """
-    return read_result(path, dim, field)[0]
 
 
 def check_fingerprint(sc: Scenario, found: str | None, field: str = "result") -> None:
