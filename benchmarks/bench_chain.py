@@ -6,7 +6,7 @@ Both are 500-particle evaluations, measured in the same run, warm (a first call 
 the cache), alternately, each timed `repeats` times; the median is reported, of the wall time and
 of the process's CPU time (all threads; steadier when other work shares the cores). Samples are counted
 as the kernels take them: N + 1 per particle, N = 2·ceil(T / (2·dt)), T = min(t_k, horizon).
-- 3R: the paper problem (`workcycle.optimizer.scenario.load()`), x uniform in its bounds.
+- 3R: the paper problem (`workcycle.optimizer.scenario.loader.load()`), x uniform in its bounds.
 - UR5e: assets/ur5e.xml with a 3 kg payload, a pick-to-place move in which all six joints move
   (q_start, q_end below), S-curves with v_max = π rad/s, t_a = 0.05 s, t_z = 0.1 s, dt = 5 ms;
   v uniform in [0.5, π] rad/s, t uniform in [0, 2] s, horizon 8 s.
@@ -20,12 +20,12 @@ import mujoco
 import numba
 import numpy as np
 
-from workcycle.optimizer import chain_kernel, kernel
-from workcycle.optimizer.chain import kernel_arrays
-from workcycle.optimizer.objective import REFINE_MARGIN
-from workcycle.optimizer.profile import SCURVE
-from workcycle.optimizer.scenario import ASSETS, load
-from workcycle.sim.chain_model import chain_from_model
+from workcycle.optimizer.arm.chain import kernel_arrays
+from workcycle.optimizer.kernels import chain_kernel, kernel
+from workcycle.optimizer.motion.profile import SCURVE
+from workcycle.optimizer.problem.objective import REFINE_MARGIN
+from workcycle.optimizer.scenario.loader import ASSETS, load
+from workcycle.sim.plant.chain_model import chain_from_model
 
 P = 500
 UR5E_START = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])

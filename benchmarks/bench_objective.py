@@ -11,8 +11,8 @@ import time
 import numba
 import numpy as np
 
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.scenario import load
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.scenario.loader import load
 
 
 def main(repeats: int = 50) -> None:

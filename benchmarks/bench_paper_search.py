@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.scenario import load
-from workcycle.optimizer.search import optimize
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.scenario.loader import load
+from workcycle.optimizer.search.optimize import optimize
 
 
 def main(seeds: int = 5) -> None:

@@ -3,7 +3,7 @@
 Run: python benchmarks/bench_pareto.py [SCENARIO] [--seeds N] [--configs 12x8000,8x37500,...]
 
 For each configuration "POINTSxEVALUATIONS" (caps swept x evaluations per cap) and each seed, it
-runs :func:`workcycle.sim.pareto.sweep` (the search part of `workcycle pareto`, without the MuJoCo
+runs :func:`workcycle.optimizer.search.pareto.sweep` (the search part of `workcycle pareto`, without the MuJoCo
 replays) and prints the front. The quality of a front is measured as a step function
 F(c) = min { f : t_k <= c } over the front, on a grid of c across all fronts found: its mean
 relative excess over the same function of every front pooled (the best known front), and the
@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from workcycle.optimizer.scenario import DEFAULT_SCENARIO, load
-from workcycle.sim import pareto
+from workcycle.optimizer.scenario.loader import DEFAULT_SCENARIO, load
+from workcycle.optimizer.search import pareto
 
 #: Points of the grid of caps the fronts are compared on.
 GRID = 300

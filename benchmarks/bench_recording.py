@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from workcycle.optimizer.scenario import load  # noqa: E402
-from workcycle.optimizer.search import optimize  # noqa: E402
-from workcycle.sim.checks import validate  # noqa: E402
+from workcycle.optimizer.scenario.loader import load  # noqa: E402
+from workcycle.optimizer.search.optimize import optimize  # noqa: E402
+from workcycle.sim.validate.checks import validate  # noqa: E402
 
 
 def main() -> None:
@@ -46,7 +46,7 @@ def main() -> None:
     t0 = time.perf_counter()
     import rerun  # noqa: F401  (once per process; `workcycle run` counts it in its recording time)
 
-    from workcycle.sim.recording import write_recording
+    from workcycle.sim.recording.run import write_recording
     print(f"import rerun and sim.recording: {(time.perf_counter() - t0) * 1e3:.0f} ms (once per process)")
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -60,7 +60,7 @@ def main() -> None:
         print(f"write_recording: median {statistics.median(walls) * 1e3:.0f} ms, fastest {min(walls) * 1e3:.0f} ms "
               f"over {a.repeats} runs; file {size / 1e6:.1f} MB")
         if a.plots:
-            from workcycle.sim.plots import write_plots
+            from workcycle.sim.outputs.plots import write_plots
 
             walls = []
             for _ in range(a.repeats):

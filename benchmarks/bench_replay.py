@@ -3,7 +3,7 @@
 Run: .venv/bin/python benchmarks/bench_replay.py [--repeat N]
 
 The cycle is the paper's x* with joint 3 started later so that t_k = 8.000 s (8001 samples,
-8000 mj_step calls). The figure is the best of N replays of the whole `workcycle.sim.replay.replay` call:
+8000 mj_step calls). The figure is the best of N replays of the whole `workcycle.sim.validate.replay.replay` call:
 plan, model build, control loop, end-effector kinematics and the plant's inverse dynamics
 along the plan. It also prints the cost of bare mj_step on the same model (holding the arm at A) for comparison,
 and of the model build a replay starts with: for a plant not built before (a perturbed plant of
@@ -21,11 +21,11 @@ import time
 import mujoco
 import numpy as np
 
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.profile import timing
-from workcycle.optimizer.scenario import load
-from workcycle.sim.model import build_model
-from workcycle.sim.replay import replay
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.motion.profile import timing
+from workcycle.optimizer.scenario.loader import load
+from workcycle.sim.plant.model import build_model
+from workcycle.sim.validate.replay import replay
 
 BUDGET_S = 0.2  # one replay of an 8 s cycle at 1 ms (issue 4)
 CYCLE_S = 8.0

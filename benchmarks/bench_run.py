@@ -18,7 +18,7 @@ from pathlib import Path
 def once(out: Path) -> tuple[float, dict]:
     env = dict(os.environ)
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "workcycle.sim.cli", "run", "--out", str(out), "--json"],
+    r = subprocess.run([sys.executable, "-m", "workcycle.sim.app.cli", "run", "--out", str(out), "--json"],
                        capture_output=True, text=True, env=env, check=False)
     wall = time.perf_counter() - t0
     if r.returncode != 0:

@@ -12,8 +12,8 @@ import time
 
 import numpy as np
 
-from workcycle.optimizer.scenario import load, loads
-from workcycle.optimizer.search import optimize
+from workcycle.optimizer.scenario.loader import load, loads
+from workcycle.optimizer.search.optimize import optimize
 
 TARGET = 4515.0
 #: Issue 6: with the profile's shape free, f <= 3150 on at least 9 of 10 seeds.

@@ -1,9 +1,9 @@
 """The validation harness: everything that touches MuJoCo or Rerun. It depends on
 :mod:`workcycle.optimizer`, never the other way round.
 
-From the bottom up, each module importing only those below it: ``mjcf`` (is an MJCF the paper's
-chain, and which arm it describes) and ``model`` (a plant's MuJoCo model); ``replay`` (the
-torque-controlled simulation); ``checks`` (the verdict on a replay); ``regress``,
-``robustness`` (perturbed plants) and ``env`` (the cell as a dm_env environment); then the
-outputs (``validation_text``, recordings, figures), the jobs and the command line.
+One folder per layer, each importing only those below it (pyproject.toml's import-linter
+contracts): ``plant`` (MJCF readers and the MuJoCo model) <- ``validate`` (replay and checks) <-
+``analysis`` (regress, perturbed plants, the dm_env environment) <- ``recording`` (Rerun) <-
+``outputs`` (texts, figures, the run folder) <- ``jobs`` <- ``app`` (the command line). The
+screenshot tool (``python -m workcycle.sim.screenshot``) stands alone.
 """

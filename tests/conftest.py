@@ -1,7 +1,7 @@
 """Fixtures shared by the test modules.
 
 * ``paper_scenario``: the paper's scenario, loaded once (frozen: tests cannot change it).
-* ``paper_x``: the paper's published x* (workcycle.optimizer.paper), (6,) [rad/s, s].
+* ``paper_x``: the paper's published x* (workcycle.optimizer.config.paper), (6,) [rad/s, s].
 * ``cli``: the command line called in-process, ``cli(*argv) -> (exit status, stdout, stderr)``.
   Tests about signals or a fresh process use a subprocess instead (``cli_process``).
 """
@@ -19,9 +19,9 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 import pytest
 
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.scenario import load
-from workcycle.sim.cli import main
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.scenario.loader import load
+from workcycle.sim.app.cli import main
 
 
 @pytest.fixture(scope="session")
@@ -53,7 +53,7 @@ def cli():
 
 def start_cli(*argv, **kwargs) -> subprocess.Popen:
     """`workcycle *argv` in a fresh Python process, its output piped as text."""
-    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.cli", *map(str, argv)],
+    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.app.cli", *map(str, argv)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
 
 

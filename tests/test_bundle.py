@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from workcycle.optimizer.files import mjcf_files
-from workcycle.sim.bundle import write_scenario
-from workcycle.sim.checks import validate
-from workcycle.sim.jobs import load_scenario
-from workcycle.sim.mjcf import ARM_XML
+from workcycle.optimizer.base.files import mjcf_files
+from workcycle.sim.jobs.commands import load_scenario
+from workcycle.sim.outputs.bundle import write_scenario
+from workcycle.sim.plant.mjcf import ARM_XML
+from workcycle.sim.validate.checks import validate
 
 # A payload sphere of 0.5 m radius reaches the floor at A (the end effector is 0.4 m high):
 # geometry the arm's numbers do not show, which only the MJCF's replay sees.

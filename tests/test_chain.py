@@ -1,4 +1,4 @@
-"""The general serial-chain dynamics (optimizer/chain.py, read by sim/chain_model.py) against the
+"""The general serial-chain dynamics (optimizer/arm/chain.py, read by sim/plant/chain_model.py) against the
 3R closed form and against MuJoCo, on the paper's arm and on a random 6-joint chain."""
 
 from __future__ import annotations
@@ -10,14 +10,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from workcycle.optimizer import chain as ch
-from workcycle.optimizer import chain_rnea, dynamics
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.params import PAPER_ARM
-from workcycle.optimizer.scenario import ASSETS
-from workcycle.sim.chain_model import chain_from_model
-from workcycle.sim.mjcf import EE_SITE
-from workcycle.sim.model import build_model
+from workcycle.optimizer.arm import chain as ch
+from workcycle.optimizer.arm import chain_rnea, dynamics
+from workcycle.optimizer.arm.params import PAPER_ARM
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import ASSETS
+from workcycle.sim.plant.chain_model import chain_from_model
+from workcycle.sim.plant.mjcf import EE_SITE
+from workcycle.sim.plant.model import build_model
 
 #: Torque agreement [N·m] (issue 12, item 6): both sides are exact recursions in float64, so they
 #: differ by round-off, ~1e-13 N·m for torques of ~100 N·m.

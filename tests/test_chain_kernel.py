@@ -1,4 +1,4 @@
-"""The chain kernel (optimizer/chain_kernel.py) against the 3R kernel on the paper's arm, and
+"""The chain kernel (optimizer/kernels/chain_kernel.py) against the 3R kernel on the paper's arm, and
 against chain.inverse_dynamics along the planned trajectory on the UR5e."""
 
 from __future__ import annotations
@@ -13,12 +13,14 @@ import numba
 import numpy as np
 import pytest
 
-from workcycle.optimizer import chain, chain_kernel, chain_rnea, kernel, profile
-from workcycle.optimizer.profile import CYCLOIDAL, QUINTIC, SCURVE, TRAPEZOID
-from workcycle.optimizer.scenario import ASSETS, load
-from workcycle.sim.chain_model import chain_from_model
-from workcycle.sim.mjcf import EE_SITE
-from workcycle.sim.model import build_model
+from workcycle.optimizer.arm import chain, chain_rnea
+from workcycle.optimizer.kernels import chain_kernel, kernel
+from workcycle.optimizer.motion import profile
+from workcycle.optimizer.motion.profile import CYCLOIDAL, QUINTIC, SCURVE, TRAPEZOID
+from workcycle.optimizer.scenario.loader import ASSETS, load
+from workcycle.sim.plant.chain_model import chain_from_model
+from workcycle.sim.plant.mjcf import EE_SITE
+from workcycle.sim.plant.model import build_model
 
 #: The chain kernel against the 3R kernel (same profile, same rules; the torques differ by the
 #: round-off of two exact models of the same arm, and the chain kernel's sample times by that of
@@ -210,11 +212,9 @@ def test_joints_that_do_not_move(ur5e):
 
 def test_cache_entries_follow_the_sources_they_inline():
     """As kernel.py's: every entry point holds the digest of the files it inlines in its closure."""
-    root = Path(chain_kernel.__file__).parent
-    digest = hashlib.sha256(b"".join((root / f).read_bytes()
-                                     for f in ("profile.py", "kernel.py", "chain_rnea.py"))).hexdigest()
+    digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes()
+                                     for m in (profile, kernel, chain_rnea))).hexdigest()
     assert chain_kernel.SOURCES_DIGEST == digest
-    assert Path(chain_rnea.__file__).parent == root and Path(kernel.__file__).parent == root
     entry_points = [d for d in vars(chain_kernel).values()
                     if isinstance(d, numba.core.registry.CPUDispatcher)
                     and d.py_func.__module__ == chain_kernel.__name__]

@@ -1,6 +1,6 @@
-"""Reading any serial arm from MJCF (sim/chain_mjcf.py): what is accepted (the UR5e, an arm with
+"""Reading any serial arm from MJCF (sim/plant/chain_mjcf.py): what is accepted (the UR5e, an arm with
 <include>, <default> classes, primitive geoms and motors declared out of order) and one hostile
-file per refusal, each with its exact field and reason; and its plant (sim/chain_plant.py)
+file per refusal, each with its exact field and reason; and its plant (sim/plant/chain_plant.py)
 against mj_inverse: the payload a point mass at the site, damping and armature in qfrc."""
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from workcycle.optimizer import chain as ch
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.scenario import ASSETS
-from workcycle.sim.chain_mjcf import Robot, read_robot
-from workcycle.sim.chain_model import chain_from_model
-from workcycle.sim.chain_plant import PAYLOAD_BODY, build_chain_model
+from workcycle.optimizer.arm import chain as ch
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import ASSETS
+from workcycle.sim.plant.chain_mjcf import Robot, read_robot
+from workcycle.sim.plant.chain_model import chain_from_model
+from workcycle.sim.plant.chain_plant import PAYLOAD_BODY, build_chain_model
 
 DATA = Path(__file__).resolve().parent / "data"
 UR5E_SCENE = ASSETS / "ur5e_scene.xml"
@@ -264,7 +264,7 @@ def test_source_names_the_field(tmp_path):
     assert e.value.field == "task.robot: joint 'elbow'"
 
 
-# -- the plant (sim/chain_plant.py) ------------------------------------------------------------
+# -- the plant (sim/plant/chain_plant.py) ------------------------------------------------------------
 
 #: Torque agreement [N·m] (issue 12): both sides are exact recursions in float64 (measured ~3e-13).
 TAU_TOL = 1e-9

@@ -6,7 +6,7 @@ The comparison with MuJoCo's mj_inverse lives in test_regress.py.
 import numpy as np
 import pytest
 
-from workcycle.optimizer.dynamics import (
+from workcycle.optimizer.arm.dynamics import (
     bias_forces,
     gravity_torque,
     inverse_dynamics,
@@ -14,10 +14,10 @@ from workcycle.optimizer.dynamics import (
     mass_matrix,
     potential_energy,
 )
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.kinematics import joint_positions
-from workcycle.optimizer.params import PAPER_ARM, ArmParams
-from workcycle.optimizer.profile import scurve
+from workcycle.optimizer.arm.kinematics import joint_positions
+from workcycle.optimizer.arm.params import PAPER_ARM, ArmParams
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.motion.profile import scurve
 
 _FD_STEP = 1e-6  # s
 _ENERGY_TOL = 1e-7  # W of ~100 W: O(h²·d³E/dt³) truncation, larger next to jerk kinks

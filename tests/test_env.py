@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from dm_control.rl.control import PhysicsError
 
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.scenario import load, loads
-from workcycle.sim.env import environment
-from workcycle.sim.model import Plant
-from workcycle.sim.replay import replay
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import load, loads
+from workcycle.sim.analysis.env import environment
+from workcycle.sim.plant.model import Plant
+from workcycle.sim.validate.replay import replay
 
 #: The feasible cycle of tests/test_replay.py (joints 2 and 3 within 0.02 N·m of their limits).
 X_FEASIBLE = np.array([0.467, 0.595, 0.605, 0.85, 0.0, 0.652])

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import rerun as rr
 
-from workcycle.sim.rundir import OutputError, RunFolder, remove_orphans, verify_folder
+from workcycle.sim.outputs.rundir import OutputError, RunFolder, remove_orphans, verify_folder
 
 # A run's recording is about 4.7 MB: a 2 MB file-size limit cuts it short.
 _FILE_SIZE_LIMIT = 2_000_000  # [bytes]
@@ -31,7 +31,7 @@ STEM = "20260101T000000Z-paper-s1"
 
 
 def _start(*argv, **kwargs) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.entry", *map(str, argv)],
+    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.app.entry", *map(str, argv)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
 
 
@@ -197,7 +197,7 @@ def test_the_result_of_a_run_reads_back(tmp_path, cli):
 
 def test_os_error_text_names_errno(tmp_path, monkeypatch, cli):
     """Any OSError while writing is the environment's failure: status 3 and its errno name."""
-    from workcycle.sim import pipeline
+    from workcycle.sim.jobs import pipeline
 
     def full(*a, **k):
         raise OSError(28, os.strerror(28))
@@ -212,7 +212,7 @@ def test_os_error_text_names_errno(tmp_path, monkeypatch, cli):
 # -- the compiled kernel ----------------------------------------------------------------------
 _EVALUATE = """
 import numpy as np
-from workcycle.optimizer.scenario import load
+from workcycle.optimizer.scenario.loader import load
 pr = load().problem
 rng = np.random.default_rng(1)
 xs = np.column_stack([rng.uniform(0.2, 1.2, (20, 3)), rng.uniform(-0.5, 6, (20, 3))])

@@ -16,14 +16,14 @@ from pathlib import Path
 
 import pytest
 
-from workcycle.optimizer import files
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.scenario import fingerprint, load, loads, to_toml
-from workcycle.optimizer.schema import FIELDS
-from workcycle.sim import jobs
-from workcycle.sim.mjcf import ARM_XML
-from workcycle.sim.robot import READER
+from workcycle.optimizer.base import files
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.config.schema import FIELDS
+from workcycle.optimizer.scenario.loader import fingerprint, load, loads, to_toml
+from workcycle.sim.jobs import commands as jobs
+from workcycle.sim.plant.mjcf import ARM_XML
+from workcycle.sim.plant.robot import READER
 
 X = ",".join(str(float(v)) for v in PAPER_X)
 #: A process that the guard lets through must have finished well within this [s].
@@ -43,7 +43,7 @@ def _assert_bad_input(code, out, err, field):
 
 def _fresh(*argv, cwd):
     """`workcycle *argv` in a fresh process that must end within HANG_TIMEOUT."""
-    p = subprocess.run([sys.executable, "-m", "workcycle.sim.cli", *map(str, argv)], cwd=cwd,
+    p = subprocess.run([sys.executable, "-m", "workcycle.sim.app.cli", *map(str, argv)], cwd=cwd,
                        capture_output=True, text=True, timeout=HANG_TIMEOUT)
     return p.returncode, p.stdout, p.stderr
 
@@ -451,7 +451,7 @@ def test_a_copy_of_an_mjcf_scenario_reloads_to_the_same_problem(tmp_path):
     the same fingerprint, and the copy is what it reads."""
     import shutil
 
-    from workcycle.optimizer.scenario import resolved_with_mjcf
+    from workcycle.optimizer.scenario.loader import resolved_with_mjcf
 
     sc = load(_mjcf_scenario(tmp_path, str(ARM_XML)), reader=READER)
     run = tmp_path / "run"

@@ -1,4 +1,4 @@
-"""Inverse kinematics of a site's position (sim/ik.py): round trips on the UR5e, the branch picked
+"""Inverse kinematics of a site's position (sim/plant/ik.py): round trips on the UR5e, the branch picked
 by the starting configuration, unreachable points, joint limits, and agreement with the paper arm's
 closed form on each of its four branches."""
 
@@ -11,16 +11,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from workcycle.optimizer import kinematics as kin
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.kinematics import UnreachableError
-from workcycle.optimizer.params import PAPER_ARM
-from workcycle.optimizer.scenario import ASSETS
-from workcycle.sim.chain_mjcf import read_robot
-from workcycle.sim.chain_plant import build_chain_model
-from workcycle.sim.ik import solve_point
-from workcycle.sim.mjcf import EE_SITE
-from workcycle.sim.model import build_model
+from workcycle.optimizer.arm import kinematics as kin
+from workcycle.optimizer.arm.kinematics import UnreachableError
+from workcycle.optimizer.arm.params import PAPER_ARM
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import ASSETS
+from workcycle.sim.plant.chain_mjcf import read_robot
+from workcycle.sim.plant.chain_plant import build_chain_model
+from workcycle.sim.plant.ik import solve_point
+from workcycle.sim.plant.mjcf import EE_SITE
+from workcycle.sim.plant.model import build_model
 
 DATA = Path(__file__).resolve().parent / "data"
 

@@ -13,7 +13,7 @@ import pytest
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 
-from workcycle.optimizer.scenario import ASSETS, load, shipped_scenarios
+from workcycle.optimizer.scenario.loader import ASSETS, load, shipped_scenarios
 
 ROOT = Path(__file__).resolve().parent.parent
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())

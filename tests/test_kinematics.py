@@ -3,15 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.kinematics import (
+from workcycle.optimizer.arm.kinematics import (
     UnreachableError,
     branch_of,
     end_effector,
     inverse_kinematics,
     joint_positions,
 )
-from workcycle.optimizer.params import PAPER_ARM
+from workcycle.optimizer.arm.params import PAPER_ARM
+from workcycle.optimizer.base.errors import InputError
 
 _TAB1 = 1e-3  # Tab. 1 prints 3 decimals
 _ROUNDTRIP = 1e-12  # round-off

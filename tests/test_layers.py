@@ -7,6 +7,7 @@ import, direct or indirect, against them.
 import ast
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -18,8 +19,42 @@ PACKAGES = ("optimizer", "sim")
 MAX_MODULE_LINES = 420
 
 
+# "A folder holds about a dozen modules at most" (the developers' guide).
+MAX_FOLDER_MODULES = 12
+
+
 def _modules():
-    return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).glob("*.py"))
+    return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
+
+
+def _layer_folders():
+    """The layers of every layers contract in pyproject.toml, as dotted names."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    return [layer for c in config["tool"]["importlinter"]["contracts"] if c["type"] == "layers"
+            for layer in c["layers"]]
+
+
+def test_each_layer_is_a_folder_and_each_folder_a_layer():
+    layers = _layer_folders()
+    for layer in layers:
+        _, pkg, *rest = layer.split(".")
+        assert "|" not in layer and rest, f"layer {layer!r} is not one folder"
+        assert (ROOT / pkg / Path(*rest) / "__init__.py").is_file(), f"layer {layer!r} is not a package"
+    folders = {f"workcycle.{p.parent.relative_to(ROOT).as_posix().replace('/', '.')}"
+               for pkg in PACKAGES for p in (ROOT / pkg).rglob("__init__.py") if p.parent != ROOT / pkg}
+    assert folders == set(layers)
+
+
+def test_the_packages_hold_only_layer_folders():
+    """Every module lives in a layer's folder; the one stand-alone tool is the screenshot."""
+    loose = sorted(p.name for pkg in PACKAGES for p in (ROOT / pkg).glob("*.py") if p.name != "__init__.py")
+    assert loose == ["screenshot.py"]
+
+
+@pytest.mark.parametrize("folder", sorted({p.parent for p in _modules()}), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_folders_stay_small(folder):
+    modules = [p for p in folder.glob("*.py") if p.name != "__init__.py"]
+    assert len(modules) <= MAX_FOLDER_MODULES, f"{folder.relative_to(ROOT)} holds {len(modules)} modules"
 
 
 def test_the_layer_contracts_hold():

@@ -10,11 +10,17 @@ import mujoco
 import numpy as np
 import pytest
 
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.kinematics import end_effector, joint_positions
-from workcycle.optimizer.params import PAPER_ARM, ArmParams
-from workcycle.sim.mjcf import ARM_XML, arm_from_mjcf, params_from_mjcf, params_from_model, torque_limits_from_model
-from workcycle.sim.model import Plant, build_model
+from workcycle.optimizer.arm.kinematics import end_effector, joint_positions
+from workcycle.optimizer.arm.params import PAPER_ARM, ArmParams
+from workcycle.optimizer.base.errors import InputError
+from workcycle.sim.plant.mjcf import (
+    ARM_XML,
+    arm_from_mjcf,
+    params_from_mjcf,
+    params_from_model,
+    torque_limits_from_model,
+)
+from workcycle.sim.plant.model import Plant, build_model
 
 # Geometry computed by MuJoCo and by the closed-form kinematics agree to round-off [m].
 _POSITION_ROUNDOFF = 1e-12
@@ -252,7 +258,7 @@ def test_unreadable_mjcf_is_rejected_on_one_line(tmp_path):
 
 
 def test_scenario_can_name_the_mjcf(tmp_path):
-    from workcycle.sim.jobs import load_scenario
+    from workcycle.sim.jobs.commands import load_scenario
 
     heavy = _edited(tmp_path, '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
                     '<inertial pos="0 0 0" mass="2.5" diaginertia="0 0 0"/>')
@@ -264,8 +270,8 @@ def test_scenario_can_name_the_mjcf(tmp_path):
 
 
 def test_scenario_takes_the_torque_limits_of_its_mjcf(tmp_path):
-    from workcycle.optimizer.scenario import ScenarioError
-    from workcycle.sim.jobs import load_scenario
+    from workcycle.optimizer.scenario.loader import ScenarioError
+    from workcycle.sim.jobs.commands import load_scenario
 
     weak = _edited(tmp_path, 'ctrlrange="-30 30" forcerange="-30 30"', 'ctrlrange="-25 25" forcerange="-25 25"')
     sc_file = tmp_path / "s.toml"
@@ -290,7 +296,7 @@ def test_dm_control_loads_the_same_arm():
 
 def test_the_arm_read_from_mjcf_satisfies_the_scenario_fields():
     """What an MJCF gives passes the same checks as the scenario fields it becomes."""
-    from workcycle.optimizer.schema import FIELDS, check_value
+    from workcycle.optimizer.config.schema import FIELDS, check_value
 
     arm, limits = arm_from_mjcf(ARM_XML)
     for key, value in (("lengths", list(arm.lengths)), ("masses", list(arm.masses)), ("com", list(arm.com)),

@@ -7,9 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from workcycle.optimizer.dynamics import inverse_dynamics
-from workcycle.optimizer.objective import CONSTRAINTS_FREE
-from workcycle.optimizer.profile import (
+from workcycle.optimizer.arm.dynamics import inverse_dynamics
+from workcycle.optimizer.motion.profile import (
     CYCLOIDAL,
     MODELS,
     QUINTIC,
@@ -20,7 +19,8 @@ from workcycle.optimizer.profile import (
     peak_jerk,
     trajectory,
 )
-from workcycle.optimizer.scenario import load
+from workcycle.optimizer.problem.objective import CONSTRAINTS_FREE
+from workcycle.optimizer.scenario.loader import load
 
 _FD_STEP = 1e-6  # s, central differences
 _FD_TOL = 1e-6  # rad/s, rad/s²: O(h²·jerk) plus round-off / h
@@ -163,7 +163,7 @@ def test_free_shape_constraints_name_what_is_violated():
 
 
 def test_motion_models_from_a_scenario():
-    from workcycle.optimizer.scenario import ScenarioError, loads
+    from workcycle.optimizer.scenario.loader import ScenarioError, loads
 
     sc = loads('[motion]\nmodel = ["quintic", "scurve", "cycloidal"]\n')
     assert sc.problem.motion == ("quintic", "scurve", "cycloidal")

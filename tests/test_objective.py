@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from workcycle.optimizer.dynamics import inverse_dynamics
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
-from workcycle.optimizer.paper import PAPER_F, PAPER_X
-from workcycle.optimizer.paper_swarm import paper_h
-from workcycle.optimizer.paper_swarm import paper_penalty as penalty
-from workcycle.optimizer.scenario import load
+from workcycle.optimizer.arm.dynamics import inverse_dynamics
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.paper import PAPER_F, PAPER_X
+from workcycle.optimizer.problem.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
+from workcycle.optimizer.scenario.loader import load
+from workcycle.optimizer.search.paper_swarm import paper_h
+from workcycle.optimizer.search.paper_swarm import paper_penalty as penalty
 
 PAPER_F_REL = 2e-3  # issue: within 0.2 %
 _TK_TOL = 1e-3  # s
@@ -224,7 +224,9 @@ def test_kernel_cache_entries_follow_the_sources_they_inline():
 
     import numba
 
-    from workcycle.optimizer import dynamics, kernel, profile
+    from workcycle.optimizer.arm import dynamics
+    from workcycle.optimizer.kernels import kernel
+    from workcycle.optimizer.motion import profile
 
     digest = hashlib.sha256(Path(profile.__file__).read_bytes()
                             + Path(dynamics.__file__).read_bytes()).hexdigest()

@@ -2,7 +2,7 @@
 
 No 6-joint model is needed: the replay is fabricated ((T, 6) arrays, as a Replay of such an arm
 holds), the scenario is a stub with ``problem.n = 6`` and no arm, and the arm's skeleton and end
-effector (:mod:`workcycle.optimizer.arm`) are replaced by a made-up chain of 6 links. The same
+effector (:mod:`workcycle.optimizer.arm.backend`) are replaced by a made-up chain of 6 links. The same
 outputs of the paper's 3-joint arm are tested in test_recording.py, test_recording_front.py and
 test_plots.py.
 """
@@ -16,17 +16,17 @@ import pyarrow.compute as pc
 import pytest
 from rerun.chunk import RrdReader
 
-import workcycle.optimizer.arm
-from workcycle.optimizer.names import x_form, x_names
-from workcycle.optimizer.swarm import IterLog
-from workcycle.sim.checks import Check
-from workcycle.sim.palette import JOINT_COLORS, RED
-from workcycle.sim.recording import arm_frame_indices, write_recording
-from workcycle.sim.recording_front import write_front_recording
-from workcycle.sim.recording_text import candidates_markdown
-from workcycle.sim.rerun_helpers import time_nanos
-from workcycle.sim.text import format_evaluation, format_front, format_optimization
-from workcycle.sim.validation_text import format_regression, format_validation
+import workcycle.optimizer.arm.backend
+from workcycle.optimizer.base.names import x_form, x_names
+from workcycle.optimizer.search.swarm import IterLog
+from workcycle.sim.outputs.text import format_evaluation, format_front, format_optimization
+from workcycle.sim.outputs.validation_text import format_regression, format_validation
+from workcycle.sim.recording.front import write_front_recording
+from workcycle.sim.recording.helpers import time_nanos
+from workcycle.sim.recording.palette import JOINT_COLORS, RED
+from workcycle.sim.recording.run import arm_frame_indices, write_recording
+from workcycle.sim.recording.text import candidates_markdown
+from workcycle.sim.validate.checks import Check
 
 N = 6
 LIMIT = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])  # [N·m], a UR5e's
@@ -53,8 +53,8 @@ def fake_end_effector(q, arm=None):
 
 @pytest.fixture(autouse=True)
 def six_joint_arm(monkeypatch):
-    monkeypatch.setattr(workcycle.optimizer.arm, "skeleton", fake_skeleton)
-    monkeypatch.setattr(workcycle.optimizer.arm, "end_effector", fake_end_effector)
+    monkeypatch.setattr(workcycle.optimizer.arm.backend, "skeleton", fake_skeleton)
+    monkeypatch.setattr(workcycle.optimizer.arm.backend, "end_effector", fake_end_effector)
 
 
 Q_START = np.array([0.0, -1.2, 1.0, -0.5, 0.3, 0.0])
@@ -134,8 +134,8 @@ def _children(rec, prefix):
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:  # the autouse fixture is function-scoped
-        mp.setattr(workcycle.optimizer.arm, "skeleton", fake_skeleton)
-        mp.setattr(workcycle.optimizer.arm, "end_effector", fake_end_effector)
+        mp.setattr(workcycle.optimizer.arm.backend, "skeleton", fake_skeleton)
+        mp.setattr(workcycle.optimizer.arm.backend, "end_effector", fake_end_effector)
         path = write_recording(tmp_path_factory.mktemp("rec6") / "recording.rrd", SC, REPLAY, HISTORY, CANDIDATES)
     return path, _read(path)
 
@@ -292,7 +292,7 @@ def test_figures_of_six_joints(tmp_path):
     pytest.importorskip("matplotlib")
     import matplotlib.image
 
-    from workcycle.sim.plots import FILES, write_plots
+    from workcycle.sim.outputs.plots import FILES, write_plots
 
     paths = write_plots(tmp_path, SC, REPLAY, HISTORY)
     assert [p.name for p in paths] == list(FILES.values())

@@ -16,9 +16,10 @@ import pytest
 from conftest import run_cli
 from rerun.chunk import RrdReader
 
-from workcycle.optimizer.scenario import loads
-from workcycle.sim import pareto, pareto_job
-from workcycle.sim.checks import validate
+from workcycle.optimizer.scenario.loader import loads
+from workcycle.optimizer.search import pareto
+from workcycle.sim.jobs import pareto as pareto_job
+from workcycle.sim.validate.checks import validate
 
 # Low gravity gives an interior optimum (about 5.4 s) above the shortest feasible cycle (about
 # 4.2 s); the small budget keeps the test fast and the front still has at least two points.

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import run_cli, start_cli
 
-from workcycle.optimizer.paper import PAPER_F
-from workcycle.optimizer.scenario import load, loads
-from workcycle.sim import pipeline
+from workcycle.optimizer.config.paper import PAPER_F
+from workcycle.optimizer.scenario.loader import load, loads
+from workcycle.sim.jobs import pipeline
 
 _TARGET_F = 4515.0  # issue 5: the chosen cycle has f <= 4515 (the paper published 4765.15)
 # Longest wait for a run to reach its search (imports, scenario, staging folder) [s].
@@ -126,7 +126,7 @@ def test_missing_scenario_file_exit_2(tmp_path):
 
 def test_candidates_are_distinct_and_sorted():
     sc = load()
-    from workcycle.optimizer.search import optimize
+    from workcycle.optimizer.search.optimize import optimize
 
     res = optimize(sc.problem, np.random.default_rng(0), "default", max_evaluations=6000)
     xs = pipeline.candidates_from_history(sc.problem, res.history)

@@ -10,11 +10,11 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from workcycle.optimizer.errors import InputError  # noqa: E402
-from workcycle.optimizer.scenario import load  # noqa: E402
-from workcycle.optimizer.search import optimize  # noqa: E402
-from workcycle.sim.plots import FILES, require_matplotlib, write_front_plot, write_plots  # noqa: E402
-from workcycle.sim.replay import replay as run_replay  # noqa: E402
+from workcycle.optimizer.base.errors import InputError  # noqa: E402
+from workcycle.optimizer.scenario.loader import load  # noqa: E402
+from workcycle.optimizer.search.optimize import optimize  # noqa: E402
+from workcycle.sim.outputs.plots import FILES, require_matplotlib, write_front_plot, write_plots  # noqa: E402
+from workcycle.sim.validate.replay import replay as run_replay  # noqa: E402
 
 # A feasible cycle of the paper's scenario near the optimum.
 X_FEASIBLE = np.array([0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])
@@ -138,7 +138,7 @@ def _has_color(path, color, tolerance=2):
 
 
 def test_fig7_draws_the_required_torque_and_the_margins(inputs, tmp_path):
-    from workcycle.sim.palette import JOINT_COLORS, PURPLE
+    from workcycle.sim.recording.palette import JOINT_COLORS, PURPLE
 
     sc, rep, history = inputs
     write_plots(tmp_path, sc, rep, history)
@@ -152,7 +152,7 @@ def test_fig7_draws_the_required_torque_and_the_margins(inputs, tmp_path):
 
 
 def _history(violation, penalty):
-    from workcycle.optimizer.swarm import IterLog
+    from workcycle.optimizer.search.swarm import IterLog
 
     x = X_FEASIBLE
     return [IterLog(iteration=k + 1, evaluations=10 * (k + 1), best_f=5000.0 - 100.0 * k, best_x=x,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.profile import phase, scurve, timing
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.motion.profile import phase, scurve, timing
 
 _FD_STEP = 1e-6  # s, central differences
 _FD_TOL = 1e-6  # rad/s, rad/s²: O(h²·jerk) plus round-off / h

@@ -4,10 +4,10 @@
 import numpy as np
 import pytest
 
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.paper_swarm import PaperSettings, paper_pso
-from workcycle.optimizer.restart_search import DefaultSettings, default_pso
-from workcycle.optimizer.swarm import Status, better
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.search.paper_swarm import PaperSettings, paper_pso
+from workcycle.optimizer.search.restart_search import DefaultSettings, default_pso
+from workcycle.optimizer.search.swarm import Status, better
 
 _OPT_TOL = 1e-6  # distance to a known optimum after a converged default search
 _PAPER_TOL = 1e-3  # the paper's swarm has no polish

@@ -1,4 +1,4 @@
-"""The README's scenario table restates the schema (optimizer/schema.py, the one home of the
+"""The README's scenario table restates the schema (optimizer/config/schema.py, the one home of the
 defaults): every field is listed, with the schema's unit and default."""
 
 import math
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from workcycle.optimizer.schema import FIELDS, field_name
+from workcycle.optimizer.config.schema import FIELDS, field_name
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
 # | `robot.lengths` | m | `[0.4, 1.0, 1.0]` | link lengths ... |

@@ -8,14 +8,14 @@ import pyarrow.compute as pc
 import pytest
 from rerun.chunk import RrdReader
 
-from workcycle.optimizer.kinematics import end_effector, joint_positions
-from workcycle.optimizer.scenario import load
-from workcycle.optimizer.search import optimize
-from workcycle.optimizer.swarm import IterLog
-from workcycle.sim.checks import validate
-from workcycle.sim.palette import GREEN, RED
-from workcycle.sim.recording import ARM_FRAME_PERIOD, GUTTER, arm_frame_indices, write_recording
-from workcycle.sim.rerun_helpers import run_application_id, time_nanos
+from workcycle.optimizer.arm.kinematics import end_effector, joint_positions
+from workcycle.optimizer.scenario.loader import load
+from workcycle.optimizer.search.optimize import optimize
+from workcycle.optimizer.search.swarm import IterLog
+from workcycle.sim.recording.helpers import run_application_id, time_nanos
+from workcycle.sim.recording.palette import GREEN, RED
+from workcycle.sim.recording.run import ARM_FRAME_PERIOD, GUTTER, arm_frame_indices, write_recording
+from workcycle.sim.validate.checks import validate
 
 # A feasible cycle of the paper's scenario near the optimum (`workcycle evaluate` says feasible;
 # v3 = 0.60907 would exceed joint 3's limit by 0.4 mN·m), and one that overloads joint 3.
@@ -364,7 +364,7 @@ def test_bad_input_leaves_no_file(run, tmp_path):
 
 
 def test_failure_while_logging_removes_the_file(run, tmp_path, monkeypatch):
-    import workcycle.sim.recording
+    import workcycle.sim.recording.run
 
     sc, replay, history, candidates, *_ = run
     seen = []
@@ -373,7 +373,7 @@ def test_failure_while_logging_removes_the_file(run, tmp_path, monkeypatch):
         seen.append((tmp_path / "r.rrd").exists())  # the file is open by now
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(workcycle.sim.recording, "log_search", boom)
+    monkeypatch.setattr(workcycle.sim.recording.run, "log_search", boom)
     with pytest.raises(RuntimeError, match="boom"):
         write_recording(tmp_path / "r.rrd", sc, replay, history, candidates)
     assert seen == [True]

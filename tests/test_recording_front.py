@@ -9,9 +9,9 @@ import pyarrow.compute as pc
 import pytest
 from rerun.chunk import RrdReader
 
-from workcycle.sim.palette import GREEN, RED
-from workcycle.sim.recording_front import write_front_recording
-from workcycle.sim.rerun_helpers import FRONT_APPLICATION_ID, time_nanos
+from workcycle.sim.recording.front import write_front_recording
+from workcycle.sim.recording.helpers import FRONT_APPLICATION_ID, time_nanos
+from workcycle.sim.recording.palette import GREEN, RED
 
 T_FAST = 4.2  # [s]
 LIMIT = np.array([10.0, 50.0, 30.0])  # [N·m]
@@ -195,7 +195,7 @@ def test_empty_front(tmp_path):
 
 
 def test_errors_leave_no_file(tmp_path, monkeypatch):
-    import workcycle.sim.recording_front
+    import workcycle.sim.recording.front
 
     with pytest.raises(FileNotFoundError):
         write_front_recording(tmp_path / "missing" / "r.rrd", SC, FRONT, ROWS, SLOPES, T_FAST)
@@ -203,7 +203,7 @@ def test_errors_leave_no_file(tmp_path, monkeypatch):
     def boom(rec, rows):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(workcycle.sim.recording_front, "_log_sweep", boom)
+    monkeypatch.setattr(workcycle.sim.recording.front, "_log_sweep", boom)
     with pytest.raises(RuntimeError, match="boom"):
         write_front_recording(tmp_path / "r.rrd", SC, FRONT, ROWS, SLOPES, T_FAST)
     assert list(tmp_path.iterdir()) == []

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.scenario import load
-from workcycle.sim.cli import main
-from workcycle.sim.model import build_model
-from workcycle.sim.regress import compare_all, random_states, regress
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.scenario.loader import load
+from workcycle.sim.analysis.regress import compare_all, random_states, regress
+from workcycle.sim.app.cli import main
+from workcycle.sim.plant.model import build_model
 
 # Both sides are exact closed forms of the same rigid-body dynamics: only round-off may separate
 # them. Torques peak near 400 N·m on the random states, so 1e-9 N·m leaves ~1e3 x double

@@ -9,15 +9,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from workcycle.optimizer.dynamics import inverse_dynamics
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.scenario import load, loads
-from workcycle.sim.checks import Check, assess, validate
-from workcycle.sim.cli import main
-from workcycle.sim.model import Plant
-from workcycle.sim.replay import plan_times, replay
-from workcycle.sim.robustness import PerturbationRanges, box_plants, robustness
+from workcycle.optimizer.arm.dynamics import inverse_dynamics
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.scenario.loader import load, loads
+from workcycle.sim.analysis.robustness import PerturbationRanges, box_plants, robustness
+from workcycle.sim.app.cli import main
+from workcycle.sim.plant.model import Plant
+from workcycle.sim.validate.checks import Check, assess, validate
+from workcycle.sim.validate.replay import plan_times, replay
 
 #: A feasible cycle near the paper's optimum, found by a local search on the analytic model:
 #: f = 4784.2, t_k = 6.809 s, continuous peaks (8.359, 49.984, 29.989) N·m, so joints 2 and 3
@@ -162,7 +162,7 @@ def test_heavier_payload_makes_the_nominal_optimum_fail(scenario, feasible):
 
 def test_step_feedforward_lags_by_half_a_step(scenario, feasible):
     """Feed-forward at the step start: tracking error of a few 1e-5 rad, and PD corrections that
-    push a plan sitting on its limit over it (module docstring of sim/replay.py)."""
+    push a plan sitting on its limit over it (module docstring of sim/validate/replay.py)."""
     step = validate(scenario, X_FEASIBLE, feedforward="step", keep_replay=False)
     assert 1e-5 < step.max_tracking_error.max() < 1e-4
     assert step.max_tracking_error.max() > 10 * feasible.max_tracking_error.max()
@@ -226,7 +226,7 @@ def test_divergence_is_caught(tmp_path, monkeypatch, capfd):
 def test_a_diverged_report_is_strict_json_with_nulls():
     """The report leaves non-finite values (a diverged replay) to the one JSON policy of the
     output layer, which writes them as null."""
-    jsonio = pytest.importorskip("workcycle.sim.jsonio")
+    jsonio = pytest.importorskip("workcycle.sim.outputs.jsonio")
     sc = loads("[limits]\ntorque = 1e9\n[validation]\nkp = 1e9\n")
     r = validate(sc, X_FEASIBLE, keep_replay=False)
     assert np.isinf(r.max_tracking_error).all()

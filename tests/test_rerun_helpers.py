@@ -10,10 +10,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from workcycle.sim import rerun_helpers
-from workcycle.sim.palette import BLUE, LIGHTEN, lighter
-from workcycle.sim.rerun_chart import HEIGHT, WIDTH, Trace, chart_view, log_chart, log_ticks, nice_ticks, tick_label
-from workcycle.sim.rerun_helpers import (
+from workcycle.sim.recording import helpers as rerun_helpers
+from workcycle.sim.recording.chart import HEIGHT, WIDTH, Trace, chart_view, log_chart, log_ticks, nice_ticks, tick_label
+from workcycle.sim.recording.helpers import (
     FRONT_APPLICATION_ID,
     duration_column,
     log_series,
@@ -22,6 +21,7 @@ from workcycle.sim.rerun_helpers import (
     run_application_id,
     time_nanos,
 )
+from workcycle.sim.recording.palette import BLUE, LIGHTEN, lighter
 
 # A tick label is rounded to the digits its step needs: it agrees with the position it sits at
 # to a small share of the step (and 2D positions are float32).

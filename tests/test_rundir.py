@@ -4,8 +4,8 @@ import os
 
 import pytest
 
-from workcycle.optimizer.errors import InputError
-from workcycle.sim.rundir import STAGING, RunFolder, run_stem
+from workcycle.optimizer.base.errors import InputError
+from workcycle.sim.outputs.rundir import STAGING, RunFolder, run_stem
 
 STEM = "20260101T000000Z-paper-s1"
 

@@ -4,9 +4,9 @@
 import numpy as np
 import pytest
 
-from workcycle.optimizer.paper import PAPER_X
-from workcycle.optimizer.params import PAPER_ARM
-from workcycle.optimizer.scenario import (
+from workcycle.optimizer.arm.params import PAPER_ARM
+from workcycle.optimizer.config.paper import PAPER_X
+from workcycle.optimizer.scenario.loader import (
     DEFAULT_SCENARIO,
     ScenarioError,
     load,
@@ -137,7 +137,7 @@ def test_cli_bad_arguments_exit_2(cli, tmp_path, monkeypatch, args, message):
 
 def test_paper_file_is_the_schema_defaults():
     """assets/paper.toml names the scenario; every value it resolves to is the schema's default."""
-    from workcycle.optimizer.schema import FIELDS, defaults
+    from workcycle.optimizer.config.schema import FIELDS, defaults
 
     sc, empty = load(), loads("")
     assert (sc.name, sc.seed) == ("paper", 1) and sc.description
@@ -157,14 +157,14 @@ def test_paper_file_is_the_schema_defaults():
 def test_settings_and_arm_defaults_come_from_the_schema():
     import dataclasses
 
-    from workcycle.optimizer.paper_swarm import PaperSettings
-    from workcycle.optimizer.restart_search import DefaultSettings
-    from workcycle.optimizer.schema import (
+    from workcycle.optimizer.config.schema import (
         FIELDS,
         SearchSettings,
         ValidationSettings,
         default,
     )
+    from workcycle.optimizer.search.paper_swarm import PaperSettings
+    from workcycle.optimizer.search.restart_search import DefaultSettings
 
     assert [f.name for f in dataclasses.fields(SearchSettings)] == list(FIELDS["search"])
     assert [f.name for f in dataclasses.fields(ValidationSettings)] == list(FIELDS["validation"])
@@ -187,7 +187,7 @@ def test_settings_and_arm_defaults_come_from_the_schema():
     ("colour = 1", "colour", "unknown key"),
 ])
 def test_scenario_errors_are_input_errors_with_their_field(text, field, reason):
-    from workcycle.optimizer.errors import InputError
+    from workcycle.optimizer.base.errors import InputError
 
     with pytest.raises(ScenarioError) as e:
         loads(text)
@@ -196,7 +196,7 @@ def test_scenario_errors_are_input_errors_with_their_field(text, field, reason):
 
 
 def test_an_unusable_mjcf_is_a_scenario_error_and_a_loader_bug_is_not(tmp_path):
-    from workcycle.optimizer.errors import InputError
+    from workcycle.optimizer.base.errors import InputError
 
     (tmp_path / "arm.xml").write_text("<mujoco/>")
     text = '[robot]\nmjcf = "arm.xml"\n'

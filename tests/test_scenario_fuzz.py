@@ -5,7 +5,7 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workcycle.optimizer.scenario import FIELDS, Scenario, ScenarioError, loads, to_toml
+from workcycle.optimizer.scenario.loader import FIELDS, Scenario, ScenarioError, loads, to_toml
 
 scalars = st.one_of(
     st.integers(-10**6, 10**6),

@@ -4,11 +4,11 @@ to 6 joints, task points solved from near, and bad input naming the field."""
 import numpy as np
 import pytest
 
-from workcycle.optimizer import arm as arms
-from workcycle.optimizer.chain import Chain
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.scenario import ASSETS, fingerprint, load, loads, to_toml
-from workcycle.sim.robot import READER
+from workcycle.optimizer.arm import backend as arms
+from workcycle.optimizer.arm.chain import Chain
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import ASSETS, fingerprint, load, loads, to_toml
+from workcycle.sim.plant.robot import READER
 
 UR5E = ASSETS / "ur5e.toml"
 #: How close a solved task point puts the site [m]: the IK's residual tolerance is 1e-10 m.
@@ -139,7 +139,7 @@ def test_the_cli_refuses_a_mismatched_vector_with_exit_2(cli, tmp_path):
 
 def test_the_paper_arm_solves_a_point_from_near_as_its_closed_form(paper_scenario):
     """near on the 3R arm: MuJoCo's Jacobians land on the closed form's branch."""
-    from workcycle.optimizer.kinematics import inverse_kinematics
+    from workcycle.optimizer.arm.kinematics import inverse_kinematics
 
     arm = paper_scenario.problem.arm
     want = inverse_kinematics([0.8, 0.5, 1.2], 1, -1, arm)
@@ -150,7 +150,7 @@ def test_the_paper_arm_solves_a_point_from_near_as_its_closed_form(paper_scenari
 def test_regress_on_the_ur5e_agrees_with_mujoco(ur5e):
     """The general model against mj_inverse and mj_fullM on the planned trajectory and on random
     states: within 1e-9 N·m (or 1e-12 relative) and 1e-12 kg·m²."""
-    from workcycle.sim.regress import default_x, regress
+    from workcycle.sim.analysis.regress import default_x, regress
 
     r = regress(ur5e, default_x(ur5e), samples=300, seed=5, relative_tolerance=0.0)
     assert r.passed
@@ -163,7 +163,7 @@ def test_the_site_position_has_mujocos_jacobian(ur5e):
     """Central differences of the analytic site position against mj_jacSite, at random poses."""
     import mujoco
 
-    from workcycle.sim.model import Plant
+    from workcycle.sim.plant.model import Plant
 
     pr = ur5e.problem
     model = Plant(pr.arm, mjcf=ur5e.mjcf, site=ur5e.site).build(pr.torque_limit, 0.001)

@@ -14,12 +14,12 @@ import pytest
 
 pytest.importorskip("matplotlib")  # reads the PNGs
 
-from workcycle.optimizer.scenario import load  # noqa: E402
-from workcycle.optimizer.search import optimize  # noqa: E402
-from workcycle.sim.checks import validate  # noqa: E402
-from workcycle.sim.recording import write_recording  # noqa: E402
-from workcycle.sim.recording_front import write_front_recording  # noqa: E402
+from workcycle.optimizer.scenario.loader import load  # noqa: E402
+from workcycle.optimizer.search.optimize import optimize  # noqa: E402
+from workcycle.sim.recording.front import write_front_recording  # noqa: E402
+from workcycle.sim.recording.run import write_recording  # noqa: E402
 from workcycle.sim.screenshot import Unavailable, screenshot_recordings, viewer_binary  # noqa: E402
+from workcycle.sim.validate.checks import validate  # noqa: E402
 
 # The feasible cycle near the paper's optimum and one overloading joint 3 (test_recording.py's).
 X_FEASIBLE = np.array([0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])

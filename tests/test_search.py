@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from workcycle.optimizer.paper import PAPER_CYCLE_TIME, PAPER_F
-from workcycle.optimizer.scenario import load
-from workcycle.optimizer.search import optimize, slack_map, synchronised_seeds
+from workcycle.optimizer.config.paper import PAPER_CYCLE_TIME, PAPER_F
+from workcycle.optimizer.scenario.loader import load
+from workcycle.optimizer.search.optimize import optimize, slack_map, synchronised_seeds
 
 _TARGET_F = 4515.0  # issue 3: feasible with f <= 4515 in at least 19 of 20 seeds
 _TARGET_TK = 6.1  # s, "t_k close to 6.1 s"
@@ -97,8 +97,8 @@ _FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the s
 
 
 def test_free_shape_search_meets_its_target_and_validates():
-    from workcycle.optimizer.scenario import DEFAULT_SCENARIO
-    from workcycle.sim.checks import validate
+    from workcycle.optimizer.scenario.loader import DEFAULT_SCENARIO
+    from workcycle.sim.validate.checks import validate
 
     sc = load(DEFAULT_SCENARIO.parent / "free_shape.toml")
     assert sc.problem.shape_free and sc.problem.dim == 12
@@ -115,7 +115,7 @@ def test_free_shape_search_meets_its_target_and_validates():
 
 def test_a_budget_too_small_names_the_scenario_field(scenario):
     """The search names search.max_evaluations itself, so the CLI only prints the message."""
-    from workcycle.optimizer.errors import InputError
+    from workcycle.optimizer.base.errors import InputError
 
     with pytest.raises(InputError) as e:
         optimize(scenario.problem, np.random.default_rng(0), "default", max_evaluations=30)

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from workcycle.optimizer import dynamics
-from workcycle.optimizer.errors import InputError
-from workcycle.optimizer.scenario import ASSETS, fingerprint, load, loads
-from workcycle.optimizer.search import optimize
-from workcycle.optimizer.uncertainty import Uncertainty
-from workcycle.sim.checks import Check
-from workcycle.sim.model import Plant
-from workcycle.sim.regress import random_states
-from workcycle.sim.robustness import box_plants, robustness
+from workcycle.optimizer.arm import dynamics
+from workcycle.optimizer.arm.uncertainty import Uncertainty
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import ASSETS, fingerprint, load, loads
+from workcycle.optimizer.search.optimize import optimize
+from workcycle.sim.analysis.regress import random_states
+from workcycle.sim.analysis.robustness import box_plants, robustness
+from workcycle.sim.plant.model import Plant
+from workcycle.sim.validate.checks import Check
 
 #: The closed form and a vertex's torque are both exact; they differ by round-off [N·m].
 _ROUNDOFF = 1e-9
@@ -155,7 +155,7 @@ def test_the_run_picks_a_robust_candidate_and_prices_it(cli, tmp_path):
     assert rob["price"]["df"] > 0 and doc["paper"] is None
     assert "price of robustness" in out and "a uniform torque_reserve instead" in out
     # the recording's own layout, with the box's worst case and each plant's verdict
-    from workcycle.sim.rerun_helpers import run_application_id
+    from workcycle.sim.recording.helpers import run_application_id
 
     reader = RrdReader(folder / "recording.rrd")
     (recording,) = reader.recordings()
@@ -166,7 +166,7 @@ def test_the_run_picks_a_robust_candidate_and_prices_it(cli, tmp_path):
 
 def test_a_chain_with_a_box_is_refused():
     text = (ASSETS / "ur5e.toml").read_text(encoding="utf-8") + "\n[uncertainty]\nfriction = 0.1\n"
-    from workcycle.sim.robot import READER
+    from workcycle.sim.plant.robot import READER
 
     with pytest.raises(InputError) as e:
         loads(text, source=ASSETS / "ur5e.toml", reader=READER)

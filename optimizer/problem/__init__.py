@@ -1,0 +1,2 @@
+"""A work-cycle problem: its cost and named constraints for n joints (objective).
+"""

@@ -1,0 +1,200 @@
+"""The default search: independent runs of a feasibility-first swarm, each followed by a CMA-ES
+polish (:mod:`workcycle.optimizer.search.cma_polish`), until the best stops improving or the budget
+is spent.
+
+The swarm follows Deb's rules (feasible beats infeasible, less violation beats more, then
+lower f) and keeps its positions in the box. The landscape of a work cycle has several nearby
+basins (which joint's peak meets its limit, and when), and one short run does not always land
+in the best of them; independent runs make missing it unlikely, and a run that no longer
+improves the best ends the search. ``benchmarks/bench_search.py`` measures how often a seed
+reaches the target.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.schema import default
+from workcycle.optimizer.search.cma_polish import cma_polish
+from workcycle.optimizer.search.swarm import (
+    IterLog,
+    Objective,
+    PSOResult,
+    Status,
+    best_of,
+    better,
+    check_box,
+    spread,
+    velocity_step,
+    violation,
+)
+
+__all__ = ["DefaultSettings", "default_pso"]
+
+
+@dataclasses.dataclass(frozen=True)
+class DefaultSettings:
+    """Parameters of the default search: independent runs, each a short feasibility-first swarm
+    followed by a CMA-ES polish, until the budget is spent or the best stops improving.
+
+    Attributes:
+      particles: swarm size of each run.
+      max_evaluations: total budget over all runs (the scenario's search.max_evaluations).
+      iterations: limit on the total number of iterations (swarm and polish generations).
+      run_evaluations: budget of one run.
+      swarm_fraction: share of a run's budget spent by its swarm; the rest polishes.
+      patience: stop after this many consecutive runs that do not improve the best by more
+        than ``tolerance`` (relative).
+      tolerance: relative improvement of f that counts.
+      chi, inertia, c1, c2: velocity update, the paper's (the scenario's [search] defaults).
+      step_fraction: V_max as a fraction of the box width per dimension.
+      polish_sigma: initial CMA-ES step, as a fraction of the box width.
+      violation_scale: (m,) units the constraint values are divided by before they are summed.
+    """
+
+    particles: int = 20
+    max_evaluations: int = default("search", "max_evaluations")
+    iterations: int = 1_000_000
+    run_evaluations: int = 4_000
+    swarm_fraction: float = 0.5
+    patience: int = 5
+    tolerance: float = 1e-4
+    chi: float = default("search", "chi")
+    inertia: float = default("search", "inertia")
+    c1: float = default("search", "c1")
+    c2: float = default("search", "c2")
+    step_fraction: float = 0.2
+    polish_sigma: float = 0.02
+    violation_scale: tuple[float, ...] | None = None
+
+
+class _IterationLimit(Exception):
+    """Raised by _Counter.log when the iteration limit is reached, to end the search there."""
+
+
+class _Counter:
+    """Counts evaluations and keeps the history and the best point of a default search."""
+
+    def __init__(self, evaluate, scale, callback=None, max_iterations: int | None = None):
+        self.evaluate, self.scale = evaluate, scale
+        self.callback = callback
+        self.max_iterations = max_iterations
+        self.evals = 0
+        self.iteration = 0
+        self.history: list[IterLog] = []
+        self.best = None  # (x, f, sigma, violation)
+
+    def __call__(self, x):
+        """((n,) f, (n, m) sigma, (n,) scaled violation) of (n, d) points x."""
+        f, sg = self.evaluate(x)
+        self.evals += len(x)
+        v = violation(sg, self.scale)
+        i = best_of(f, v)
+        if self.best is None or better(f[i:i + 1], v[i:i + 1], np.array([self.best[1]]),
+                                       np.array([self.best[3]]))[0]:
+            self.best = (x[i].copy(), float(f[i]), sg[i].copy(), float(v[i]))
+        return f, sg, v
+
+    def ranked(self, x):
+        """((n,) f, (n,) scaled violation) of (n, d) points x: what a polish ranks by."""
+        f, _, v = self(x)
+        return f, v
+
+    def log(self, phase: str, spread: float) -> None:
+        self.iteration += 1
+        x, f, sg, _ = self.best
+        viol = float(violation(sg))
+        self.history.append(IterLog(self.iteration, self.evals, f, x.copy(), viol == 0.0, viol,
+                                    0.0, spread, phase))
+        if self.callback is not None:
+            self.callback(self.history[-1])
+        if self.max_iterations is not None and self.iteration >= self.max_iterations:
+            raise _IterationLimit
+
+
+def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init) -> np.ndarray:
+    """One feasibility-first swarm: positions stay in the box, bests by Deb's rule."""
+    n_p, d = s.particles, lo.size
+    vmax = np.maximum((hi - lo) * s.step_fraction, 1e-300)
+    x = rng.uniform(lo, hi, (n_p, d))
+    if init is not None:
+        k = min(len(init), n_p)
+        x[:k] = np.clip(init[:k], lo, hi)
+    vel = rng.uniform(-vmax, vmax, (n_p, d))
+    f, _, vio = run(x)
+    spent = n_p
+    pb_x, pb_f, pb_v = x.copy(), f.copy(), vio.copy()
+    run.log("swarm", spread(x, lo, hi))
+    while spent + n_p <= budget:
+        g = best_of(pb_f, pb_v)
+        vel = velocity_step(vel, x, pb_x, pb_x[g], rng, s.chi, s.inertia, s.c1, s.c2, vmax)
+        x = np.clip(x + vel, lo, hi)
+        f, _, vio = run(x)
+        spent += n_p
+        take = better(f, vio, pb_f, pb_v)
+        pb_x[take], pb_f[take], pb_v[take] = x[take], f[take], vio[take]
+        run.log("swarm", spread(x, lo, hi))
+    g = best_of(pb_f, pb_v)
+    return pb_x[g].copy()
+
+
+def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
+                settings: DefaultSettings = DefaultSettings(),
+                init: np.ndarray | None = None,
+                callback: Callable[[IterLog], None] | None = None) -> PSOResult:
+    """Independent runs of a feasibility-first swarm plus a CMA-ES polish; the best wins.
+
+    Args:
+      evaluate: batched objective (n, d) -> ((n,) f, (n, m) sigma).
+      lo, hi: (d,) the search box; positions never leave it.
+      rng: the only source of randomness.
+      settings: DefaultSettings.
+      init: optional (k, d) points seeded into the first swarm of every run.
+      callback: called with every IterLog as it is made (for progress display).
+    Returns:
+      The best point; its history holds one entry per swarm iteration and polish generation.
+    Raises:
+      InputError: a bad box ("bounds"), or a budget below two swarms ("max_evaluations").
+    """
+    lo, hi = check_box(lo, hi)
+    s = settings
+    if s.max_evaluations < 2 * s.particles:
+        raise InputError("max_evaluations", f"the default search needs at least two swarms' worth "
+                         f"({2 * s.particles} for {s.particles} particles), got {s.max_evaluations}")
+    scale = None if s.violation_scale is None else np.asarray(s.violation_scale, dtype=float)
+    run = _Counter(evaluate, scale, callback, s.iterations)
+    stale = 0
+    status = Status.EVALUATIONS
+    while True:
+        left = s.max_evaluations - run.evals
+        if left < 2 * s.particles:
+            status = Status.EVALUATIONS
+            break
+        if run.iteration >= s.iterations:
+            status = Status.ITERATIONS
+            break
+        before = run.best
+        budget = min(s.run_evaluations, left)
+        try:
+            start = _swarm_run(run, lo, hi, rng, s, int(budget * s.swarm_fraction), init)
+            cma_polish(run.ranked, lambda sp: run.log("polish", sp), start, lo, hi, rng,
+                       budget - int(budget * s.swarm_fraction), s.polish_sigma)
+        except _IterationLimit:
+            status = Status.ITERATIONS
+            break
+        if before is not None and not (
+            run.best[3] < before[3] or before[1] - run.best[1] > s.tolerance * abs(before[1])
+        ):
+            stale += 1
+            if stale >= s.patience:
+                status = Status.STAGNATION
+                break
+        else:
+            stale = 0
+    x, f, sg, _ = run.best
+    return PSOResult(x, f, sg, bool(np.all(sg <= 0)), run.evals, run.iteration, status,
+                     tuple(run.history), "default")

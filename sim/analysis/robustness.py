@@ -1,0 +1,232 @@
+"""Robustness of a plan over a box of plants: the same cycle replayed on every vertex of the box
+and on seeded random plants inside it, each judged by what matters for that plant.
+
+The box is a scenario's ``[uncertainty]`` (:class:`workcycle.optimizer.arm.uncertainty.Uncertainty`),
+or for ``workcycle validate --perturb`` of a scenario without one, the ranges given there
+(:class:`PerturbationRanges`). Its vertices: the payload at either end of its range, each link's
+mass scale at either end, and the damping, friction and armature of every joint either all at
+0 or all at their bound. A joint's damping, friction and armature enter that joint's torque
+alone, so these vertices hold, for every joint, each corner of its own effects with every corner
+of the payload and links: the plants on which each joint needs its most torque.
+
+A perturbed plant differs from the analytic model by construction, so it is judged on:
+
+* the torque it needs along the plan (MuJoCo's inverse dynamics of that plant) against the limits;
+* saturation of the commanded torque;
+* tracking and the final position, against thresholds for perturbed plants (the scenario's
+  ``uncertainty.max_tracking_error`` and ``max_final_error``, or where those are 0, derived
+  from the PD gains and the box: :func:`perturbed_thresholds`);
+* simulation warnings and contacts, as any replay.
+
+The fidelity check (applied minus analytic torque) is the nominal plant's only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+
+from workcycle.optimizer.arm import backend as arms
+from workcycle.optimizer.arm import dynamics
+from workcycle.optimizer.arm.params import ArmParams
+from workcycle.optimizer.arm.uncertainty import Uncertainty
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.scenario.loader import Scenario
+from workcycle.sim.plant.model import Plant
+from workcycle.sim.validate.checks import ValidationReport, validate
+from workcycle.sim.validate.replay import plan
+
+__all__ = ["DERIVED_MARGIN", "PerturbationRanges", "RobustnessReport", "box_plants", "perturbed_thresholds",
+           "robustness", "scenario_box"]
+
+#: A derived threshold is this many times the static error the box's largest torque deviation
+#: causes against the PD gains (kp·e = Δτ): room for the dynamic response and the coupling
+#: between joints, which the static estimate leaves out.
+DERIVED_MARGIN = 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class PerturbationRanges:
+    """A box given as ranges, for ``workcycle validate --perturb`` of a scenario without
+    ``[uncertainty]``.
+
+    Attributes:
+      payload: the payload mass within nominal·(1 ± payload) (default ±10 %).
+      damping: viscous damping of each joint in [0, damping] N·m·s/rad (default 0.1).
+      friction: dry friction of each joint in [0, friction] N·m (default 0.1).
+      armature: rotor inertia of each joint in [0, armature] kg·m² (default 0.01).
+    """
+
+    payload: float = 0.1
+    damping: float = 0.1
+    friction: float = 0.1
+    armature: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InputError(f.name, f"perturbation range must be a finite number >= 0, got {v!r}")
+        if self.payload > 1:
+            raise InputError("payload", f"perturbation fraction must be <= 1, got {self.payload!r}")
+
+    def box(self, payload: float, n: int) -> Uncertainty:
+        """The box of an arm of n joints carrying ``payload`` [kg]."""
+        return Uncertainty(payload=self.payload * payload, mass_scale=np.zeros(n), damping=np.full(n, self.damping),
+                           friction=np.full(n, self.friction), armature=np.full(n, self.armature))
+
+
+def scenario_box(scenario: Scenario, ranges: PerturbationRanges | None = None) -> Uncertainty:
+    """The box a scenario's plan is replayed over: its [uncertainty], else ``ranges`` (default
+    :class:`PerturbationRanges`)."""
+    box = scenario.problem.uncertainty
+    if not box.empty and ranges is None:
+        return box
+    return (ranges or PerturbationRanges()).box(scenario.problem.arm.payload, scenario.problem.n)
+
+
+def _scaled(arm, scales) -> object:
+    """A 3R arm whose links' masses and inertias are scaled (scales: (3,) factors)."""
+    if not np.any(np.asarray(scales) != 1.0):
+        return arm
+    if not isinstance(arm, ArmParams):
+        raise InputError("mass_scale", "a link's mass scale applies to the 3R arm only")
+    return arm.replace(masses=tuple(m * s for m, s in zip(arm.masses, scales, strict=True)),
+                       inertia=tuple(tuple(v * s for v in row) for row, s in zip(arm.inertia, scales, strict=True)))
+
+
+def box_plants(nominal: Plant, box: Uncertainty, n_random: int, seed: int) -> tuple[tuple[Plant, str], ...]:
+    """The plants a plan is replayed on: every vertex of the box (see the module docstring),
+    then n_random plants drawn uniformly inside it with numpy.random.default_rng(seed).
+
+    Returns:
+      (plant, "vertex" or "random") pairs, vertices first.
+    """
+    n, payload = nominal.arm.n, nominal.arm.payload
+    zero = np.zeros(n)
+    axes = [[payload - box.payload, payload + box.payload] if box.payload else [payload]]
+    axes += [[1.0 - s, 1.0 + s] if s else [1.0] for s in box.mass_scale]
+    axes += [[zero, v] if v.any() else [zero] for v in (box.damping, box.friction, box.armature)]
+    out = []
+    for corner in itertools.product(*axes):
+        p, scales, (b, f, a) = corner[0], corner[1:1 + n], corner[1 + n:]
+        out.append((dataclasses.replace(nominal, arm=_scaled(nominal.arm.replace(payload=p), scales),
+                                        damping=tuple(b), frictionloss=tuple(f), armature=tuple(a)), "vertex"))
+    rng = np.random.default_rng(seed)
+    for _ in range(n_random):
+        p = payload + rng.uniform(-box.payload, box.payload)
+        scales = 1.0 + rng.uniform(-box.mass_scale, box.mass_scale)
+        b, f, a = (rng.uniform(0.0, v) for v in (box.damping, box.friction, box.armature))
+        out.append((dataclasses.replace(nominal, arm=_scaled(nominal.arm.replace(payload=p), scales),
+                                        damping=tuple(b), frictionloss=tuple(f), armature=tuple(a)), "random"))
+    return tuple(out)
+
+
+def perturbed_thresholds(scenario: Scenario, x, box: Uncertainty) -> tuple[float, float]:
+    """The tracking [rad] and final-position [m] thresholds of perturbed plants.
+
+    A field of [uncertainty] that is not 0 is used as it is. Otherwise it is derived: over the
+    plan, the box changes joint j's torque by at most Δτ_j(t) = Σ_k |∂τ_j/∂π_k|·(full width_k),
+    which the PD loop takes up with a static error Δτ_j / kp_j. The tracking threshold is
+    DERIVED_MARGIN times the largest such error; the final one DERIVED_MARGIN times Σ_j r_j·e_j
+    at t_k, r_j the distance from joint j to the end effector at B. Neither is below the
+    nominal plant's threshold.
+    """
+    vs, us, pr = scenario.validation, scenario.uncertainty, scenario.problem
+    p = plan(scenario, x)
+    rows = box.coefficient_rows(pr.arm) if isinstance(pr.arm, ArmParams) else np.zeros((0, 8))
+    dev = sum((np.abs(dynamics.inverse_dynamics(p.q, p.qd, p.qdd, 2.0 * r)) for r in rows), np.zeros_like(p.q))
+    dev = dev + box.damping * np.abs(p.qd) + box.friction + box.armature * np.abs(p.qdd)
+    kp = np.asarray(vs.kp, dtype=float)
+    err = dev / np.where(kp > 0, kp, np.inf)
+    tracking = us.max_tracking_error or max(vs.max_tracking_error, DERIVED_MARGIN * float(err.max()))
+    pts = arms.skeleton(pr.q_end, pr.arm)
+    reach = np.linalg.norm(pts[-1] - pts[:-1], axis=-1)[-pr.n:]  # from each joint's point to the tip
+    final = us.max_final_error or max(vs.max_final_error, DERIVED_MARGIN * float(reach @ err[p.end_index]))
+    return float(tracking), float(final)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RobustnessReport:
+    """A plan replayed over a box of plants.
+
+    Attributes:
+      seed: the seed of the random plants.  box: the box.
+      thresholds: (tracking [rad], final position [m]) applied to the perturbed plants.
+      kinds: "vertex" or "random", one per report.
+      reports: one ValidationReport per plant (replays not kept).
+    """
+
+    seed: int
+    box: Uncertainty
+    thresholds: tuple[float, float]
+    kinds: tuple[str, ...]
+    reports: tuple[ValidationReport, ...]
+
+    @property
+    def plants(self) -> int:
+        return len(self.reports)
+
+    @property
+    def passed(self) -> int:
+        return sum(r.passed for r in self.reports)
+
+    @property
+    def vertices(self) -> int:
+        return self.kinds.count("vertex")
+
+    @property
+    def vertices_passed(self) -> int:
+        return sum(r.passed for r, k in zip(self.reports, self.kinds, strict=True) if k == "vertex")
+
+    @property
+    def first_failures(self) -> dict[str, int]:
+        """Check label -> how many plants fail it first."""
+        out: dict[str, int] = {}
+        for r in self.reports:
+            if r.first_failure is not None:
+                out[r.first_failure.label] = out.get(r.first_failure.label, 0) + 1
+        return out
+
+    def to_dict(self) -> dict:
+        """The object of ``--perturb``'s JSON (plain and NumPy values, as ValidationReport.to_dict)."""
+        b = self.box
+        return {
+            "plants": self.plants,
+            "passed": self.passed,
+            "vertices": self.vertices,
+            "vertices_passed": self.vertices_passed,
+            "seed": self.seed,
+            "box": {"payload": b.payload, "mass_scale": b.mass_scale, "damping": b.damping,
+                    "friction": b.friction, "armature": b.armature},
+            "max_tracking_error": self.thresholds[0],
+            "max_final_error": self.thresholds[1],
+            "first_failures": self.first_failures,
+            "results": [{**r.plant.to_dict(), "kind": k, "passed": r.passed,
+                         "first_failure": r.first_failure.label if r.first_failure else None,
+                         "peak_required_torque": r.peak_required_torque,
+                         "max_tracking_error": r.max_tracking_error,
+                         "reasons": list(r.reasons)} for r, k in zip(self.reports, self.kinds, strict=True)],
+        }
+
+
+def robustness(scenario: Scenario, x, n: int | None = None, seed: int = 0, ranges: PerturbationRanges | None = None,
+               open_loop: bool = False, feedforward: str = "midpoint") -> RobustnessReport:
+    """Replay x on every vertex of the box and n random plants in it (n None: the scenario's
+    ``uncertainty.plants``), each judged as a perturbed plant (module docstring).
+
+    The box is the scenario's [uncertainty], or ``ranges`` where given or where the scenario
+    has none (see :func:`scenario_box`).
+    """
+    box = scenario_box(scenario, ranges)
+    nominal = Plant(scenario.problem.arm, mjcf=scenario.mjcf, site=scenario.site)
+    count = scenario.uncertainty.plants if n is None else n
+    cases = box_plants(nominal, box, count, seed)
+    thresholds = perturbed_thresholds(scenario, x, box)
+    reports = tuple(validate(scenario, x, open_loop=open_loop, plant=p, keep_replay=False,
+                             feedforward=feedforward, perturbed=thresholds) for p, _ in cases)
+    return RobustnessReport(seed=seed, box=box, thresholds=thresholds, kinds=tuple(k for _, k in cases),
+                            reports=reports)

@@ -1,0 +1,369 @@
+"""The ``workcycle`` command line: parsers, printing, and the mapping of outcomes to exit codes.
+
+Nothing imports this module. The jobs it calls raise
+:class:`~workcycle.optimizer.base.errors.InputError` for bad input, naming the field or argument;
+only here are those names turned into flags (``x`` -> ``--x``).
+
+Exit status:
+
+* 0: success, or a passing verdict;
+* 1: a failing verdict (no candidate validates, infeasible, beyond tolerance);
+* 2: bad input: one line on stderr, ``workcycle: error: <field>: <reason>``, no traceback, and
+  nothing written;
+* 3: the environment failed: a file could not be written or did not read back (disk full,
+  file-size limit, permission); one line naming the path and the reason, and no run folder;
+* 70: a bug: an unexpected exception, shown with its traceback;
+* 130: interrupted (Ctrl-C); 128 + N: terminated by signal N.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import errno
+import math
+import os
+import signal
+import sys
+import traceback
+from pathlib import Path
+
+from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.names import x_form
+from workcycle.optimizer.scenario.loader import ASSETS, SEED_MAX, shipped_scenarios
+from workcycle.optimizer.search.pareto import POINTS
+from workcycle.sim.analysis.regress import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
+from workcycle.sim.analysis.robustness import PerturbationRanges, robustness
+from workcycle.sim.jobs import commands as jobs
+from workcycle.sim.jobs import pareto as pareto_job
+from workcycle.sim.jobs import pipeline
+from workcycle.sim.outputs import text
+from workcycle.sim.outputs.jsonio import dumps
+from workcycle.sim.outputs.rundir import OutputError, remove_staging
+from workcycle.sim.outputs.validation_text import format_regression, format_robustness, format_validation
+from workcycle.sim.validate.checks import validate
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 3, 70, 130
+
+#: Help of every command's scenario argument.
+SCENARIO_HELP = "scenario TOML, or the name of a shipped one (workcycle scenarios); default: paper"
+
+
+class UsageError(Exception):
+    """Bad input from the command line itself (argparse); the message is one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        raise UsageError(message)
+
+
+def _flag(args, field: str) -> str:
+    """The name the user gave a library field on this command line."""
+    if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
+        return "--result"
+    if field in ("x", "result", "out", "points", "plots", "samples"):
+        return "--" + field
+    return field
+
+
+# -- the commands -----------------------------------------------------------------------------
+def cmd_scenarios(args) -> int:
+    """List the shipped scenarios: the names `workcycle run NAME` takes."""
+    rows = [{"name": name, "description": jobs.load_scenario(path).description, "path": path}
+            for name, path in shipped_scenarios().items()]
+    if args.json:
+        print(dumps(rows))
+    else:
+        width = max(len(r["name"]) for r in rows)
+        for r in rows:
+            print(f"{r['name']:<{width}}  {r['description']}")
+        print(f"(files in {ASSETS}; `workcycle run NAME` runs one)")
+    return EXIT_OK
+
+
+def cmd_evaluate(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    x = jobs.parse_x(args.x, sc.problem.x_names)
+    r = jobs.evaluation_report(sc, x)
+    print(dumps(r) if args.json else text.format_evaluation(sc, r))
+    return EXIT_OK
+
+
+def cmd_optimize(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    seed = sc.seed if args.seed is None else args.seed
+    algorithm = args.algorithm or sc.search.algorithm
+    res, elapsed = jobs.run_search(sc, seed, algorithm, args.particles, args.iterations,
+                                   progress=not args.json and sys.stderr.isatty())
+    rep = jobs.optimization_report(sc, res, seed, elapsed)
+    print(dumps(rep) if args.json else text.format_optimization(sc, rep))
+    return EXIT_OK if rep["feasible"] else EXIT_FAIL
+
+
+def cmd_regress(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    x = jobs.parse_x(args.x, sc.problem.x_names) if args.x is not None else default_x(sc)
+    r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
+                mass_tolerance=args.mass_tolerance, relative_tolerance=args.relative_tolerance)
+    print(dumps(r.to_dict()) if args.json else format_regression(r))
+    return EXIT_OK if r.passed else EXIT_FAIL
+
+
+def cmd_validate(args) -> int:
+    sc = jobs.load_scenario(args.scenario)
+    if args.x is not None:
+        x = jobs.parse_x(args.x, sc.problem.x_names)
+    else:
+        x, made_for = jobs.read_result(args.result, sc.problem.dim)
+        if not args.force:
+            try:
+                jobs.check_fingerprint(sc, made_for)
+            except InputError as e:
+                raise InputError(e.field, f"{e.reason}; --force replays it anyway") from None
+    given = [getattr(args, f"perturb_{k}") for k in ("payload", "damping", "friction", "armature")]
+    ranges = None  # the scenario's [uncertainty], or the ranges' defaults where it has none
+    if any(v is not None for v in given):
+        d = dataclasses.astuple(PerturbationRanges())
+        ranges = PerturbationRanges(*[d[i] if v is None else v for i, v in enumerate(given)])
+    report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
+    rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
+                     open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb is not None else None)
+    if args.json:
+        out = report.to_dict()
+        if rb is not None:
+            out["perturbed"] = rb.to_dict()
+        print(dumps(out))
+    else:
+        print(format_validation(report, text.title(sc)))
+        if rb is not None:
+            print(format_robustness(rb))
+    ok = report.passed and (rb is None or rb.passed == rb.plants)
+    return EXIT_OK if ok else EXIT_FAIL
+
+
+def _folder_job_args(args):
+    """Check --out, load the scenario and choose the seed: what run and pareto do first."""
+    if not args.out.strip():
+        raise InputError("out", "must name a folder")
+    sc = jobs.load_scenario(args.scenario)
+    return sc, (sc.seed if args.seed is None else args.seed), Path(args.out)
+
+
+def cmd_run(args) -> int:
+    sc, seed, out = _folder_job_args(args)
+    r = pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
+                     progress=not args.json and sys.stderr.isatty())
+    print(dumps(r.document) if args.json else text.format_run(sc, r))
+    return EXIT_OK if r.chosen is not None else EXIT_FAIL
+
+
+def cmd_pareto(args) -> int:
+    sc, seed, out = _folder_job_args(args)
+    r = pareto_job.run(sc, seed, out, points=args.points, plots=args.plots,
+                       progress=not args.json and sys.stderr.isatty())
+    print(dumps(r.document) if args.json else text.format_front(sc, r))
+    return EXIT_OK if r.passed else EXIT_FAIL
+
+
+# -- the parsers ------------------------------------------------------------------------------
+def _whole_number(minimum: int, maximum: int):
+    """An argparse type: a whole number in [minimum, maximum] (argparse names the option)."""
+
+    def parse(text):
+        try:
+            v = int(text) if len(text) <= 30 else None
+        except ValueError:
+            v = None
+        if v is None:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text[:40]!r}")
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {v}")
+        if v > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum:,}, got {v}")
+        return v
+
+    return parse
+
+
+#: Seeds of numpy.random.default_rng, as the scenario's `seed` field takes them.
+_seed = _whole_number(0, SEED_MAX)
+_particles = _whole_number(2, 100_000)
+_iterations = _whole_number(1, 1_000_000)
+
+
+def _amount(positive: bool = False, hi: float | None = None):
+    """An argparse type: a finite number >= 0 (> 0 if positive, <= hi if given)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(v) or v < 0 or (positive and v == 0) or (hi is not None and v > hi):
+            need = "> 0" if positive else ">= 0"
+            need += f" and <= {hi:g}" if hi is not None else ""
+            raise argparse.ArgumentTypeError(f"must be a finite number {need}, got {text!r}")
+        return v
+
+    return parse
+
+
+def _add_harness_commands(sub) -> None:
+    """Register ``regress`` and ``validate``."""
+    r = sub.add_parser("regress", help="compare the analytic model with MuJoCo's dynamics",
+                       description="Compare the analytic torque, bias, gravity and mass matrix with "
+                                   "MuJoCo's on x's planned trajectory and on random states. Exit 0 "
+                                   "within tolerance, 1 beyond it.")
+    r.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x* where it fits the scenario, "
+                        "else a synchronised motion)")
+    r.add_argument("--samples", type=_whole_number(0, 1_000_000), default=1000,
+                   help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
+    r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
+    r.add_argument("--tolerance", type=_amount(positive=True), default=TORQUE_TOLERANCE,
+                   help=f"largest torque difference accepted [N·m] (default {TORQUE_TOLERANCE:g})")
+    r.add_argument("--mass-tolerance", type=_amount(positive=True), default=MASS_TOLERANCE,
+                   help=f"largest mass-matrix difference accepted [kg·m²] (default {MASS_TOLERANCE:g})")
+    r.add_argument("--relative-tolerance", type=_amount(), default=RELATIVE_TOLERANCE,
+                   help="where a joint's difference exceeds its absolute tolerance, the largest relative "
+                        f"difference accepted (default {RELATIVE_TOLERANCE:g}; 0: absolute only)")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=cmd_regress)
+
+    v = sub.add_parser("validate", help="replay a cycle under torque control in MuJoCo and check it",
+                       description="Replay x in MuJoCo (feed-forward + PD, drives clamped at the torque "
+                                   "limits) and check it against the scenario's [validation] thresholds. "
+                                   "Exit 0 if it passes (and, with --perturb, every perturbed plant "
+                                   "passes), 1 if not, 2 on bad input.")
+    v.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    src = v.add_mutually_exclusive_group(required=True)
+    src.add_argument("--x", help=f"{x_form(3)} [rad/s, s] for 3 joints: 2n numbers, 4n with a free shape")
+    src.add_argument("--result", metavar="FILE", help='JSON file with a key "x" (optimize --json, result.json)')
+    v.add_argument("--force", action="store_true",
+                   help="replay a --result made for another scenario (its fingerprint differs)")
+    v.add_argument("--open-loop", action="store_true", help="feed-forward only, no PD (a diagnostic)")
+    v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
+                   help="evaluate the analytic torque of each step at its midpoint (default) or at its start")
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+    v.add_argument("--perturb", type=_whole_number(0, 10_000), default=None, metavar="N",
+                   help="also replay on every vertex of the box of plants ([uncertainty], or the ranges "
+                        "below) and on N random plants in it")
+    v.add_argument("--perturb-seed", type=_seed, default=0, metavar="S",
+                   help="seed of the sampled plants (default 0)")
+    d = PerturbationRanges()
+    v.add_argument("--perturb-payload", type=_amount(hi=1.0), metavar="F",
+                   help=f"a box instead of [uncertainty]: payload mass within ±F of nominal (default {d.payload:g})")
+    v.add_argument("--perturb-damping", type=_amount(), metavar="B",
+                   help=f"joint damping in [0, B] N·m·s/rad (default {d.damping:g})")
+    v.add_argument("--perturb-friction", type=_amount(), metavar="F",
+                   help=f"joint dry friction in [0, F] N·m (default {d.friction:g})")
+    v.add_argument("--perturb-armature", type=_amount(), metavar="A",
+                   help=f"rotor armature in [0, A] kg·m² (default {d.armature:g})")
+    v.set_defaults(func=cmd_validate)
+
+
+def _add_pareto_command(sub) -> None:
+    p = sub.add_parser(
+        "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
+        description="Sweep the cycle-time cap from just above the shortest cycle the velocity limits "
+                    "allow to a little above the optimum's cycle time, optimise each cap, keep the "
+                    "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
+                    "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
+    p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
+                   help=f"number of caps swept, >= 2 (default {POINTS})")
+    p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
+    p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
+    p.add_argument("--plots", action="store_true", help="also write front.png (needs workcycle[plots])")
+    p.add_argument("--json", action="store_true", help="print front.json instead of the table")
+    p.set_defaults(func=cmd_pareto)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="workcycle", description="Optimise a 3R work cycle and prove it in MuJoCo.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    e = sub.add_parser("evaluate", help="evaluate one decision vector x on the analytic model")
+    e.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    e.add_argument("--x", required=True, help=f"{x_form(3)} [rad/s, s] for 3 joints: 2n numbers, 4n with a free shape")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.set_defaults(func=cmd_evaluate)
+
+    o = sub.add_parser("optimize", help="search the best cycle on the analytic model")
+    o.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
+    o.add_argument("--particles", type=_particles,
+                   help="swarm size (the paper's search) or swarm size of each run (default search)")
+    o.add_argument("--iterations", type=_iterations, help="iteration limit")
+    o.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
+    o.add_argument("--json", action="store_true", help="print one JSON object")
+    o.set_defaults(func=cmd_optimize)
+
+    u = sub.add_parser("run", help="optimise, validate every candidate in MuJoCo, record, and "
+                       "write a run folder (the main job)")
+    u.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+    u.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
+    u.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
+    u.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
+    u.add_argument("--plots", action="store_true", help="also write PNG figures (needs workcycle[plots])")
+    u.add_argument("--json", action="store_true", help="print result.json instead of the summary")
+    u.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("scenarios", help="list the shipped scenarios (workcycle run NAME runs one)")
+    s.add_argument("--json", action="store_true", help="print one JSON list")
+    s.set_defaults(func=cmd_scenarios)
+
+    _add_harness_commands(sub)
+    _add_pareto_command(sub)
+    return p
+
+
+# -- the entry point --------------------------------------------------------------------------
+def _terminate(signum, frame):
+    """SIGTERM (e.g. a cancelled CI job): remove any unfinished run folder and exit at once.
+
+    Raising an exception here instead could be swallowed when the signal lands inside a
+    callback from compiled code, and the run would go on.
+    """
+    remove_staging()
+    print("workcycle: terminated", file=sys.stderr, flush=True)
+    os._exit(128 + signum)
+
+
+def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)
+    parser = build_parser()
+    args = None
+    try:
+        args = parser.parse_args(argv)
+        return int(args.func(args))
+    except UsageError as e:
+        print(f"workcycle: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except InputError as e:
+        print(f"workcycle: error: {_flag(args, e.field)}: {e.reason}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("workcycle: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader went away (e.g. `| head`)
+        sys.stderr.close()
+        return EXIT_OK
+    except OutputError as e:
+        print(f"workcycle: error: {e.path}: {e.reason}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
+    except OSError as e:  # a write failed: disk full, file-size limit, permission
+        where = e.filename if e.filename is not None else "output"
+        code = errno.errorcode.get(e.errno, str(e.errno)) if e.errno is not None else "?"
+        print(f"workcycle: error: {where}: {e.strerror or e} ({code})", file=sys.stderr)
+        return EXIT_ENVIRONMENT
+    except Exception:  # a bug: never reported as bad input
+        traceback.print_exc()
+        print("workcycle: internal error: the traceback above is a bug; please report it",
+              file=sys.stderr)
+        return EXIT_BUG
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

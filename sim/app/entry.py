@@ -1,0 +1,39 @@
+"""The ``workcycle`` program's entry point: a signal is one line and its exit status from the
+first moment.
+
+Importing the command line loads NumPy, numba, MuJoCo and Rerun, which takes a moment; an
+interrupt then would otherwise end in a KeyboardInterrupt traceback, and SIGTERM would end the
+process without a word. Until :mod:`cli` is loaded, both exit at once (nothing has been written
+yet); from then on :func:`workcycle.sim.app.cli.main` handles them.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+#: What each signal prints while the program starts; it then exits with 128 + the signal.
+_WORDS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+
+
+def _signalled_while_starting(signum, frame) -> None:
+    sys.stderr.write(f"workcycle: {_WORDS[signum]}\n")
+    sys.stderr.flush()
+    os._exit(128 + signum)
+
+
+def main() -> int:
+    for sig in _WORDS:
+        signal.signal(sig, _signalled_while_starting)
+    # Rerun's Rust logger would print its own lines when a write fails; the run folder's
+    # read-back (workcycle.sim.outputs.rundir) reports such a failure in one line instead.
+    os.environ.setdefault("RUST_LOG", "off")
+    from workcycle.sim.app import cli
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    return cli.main()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,2 @@
+"""A cycle replayed under torque control (replay) and judged (checks).
+"""
