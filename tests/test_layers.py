@@ -14,6 +14,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("optimizer", "sim")
+# The one stand-alone tool, a folder outside the layers (nothing imports it; pyproject.toml).
+STAND_ALONE = "workcycle.sim.screenshot"
 # "A module stays under about 400 lines" (the developers' guide): a little slack for a
 # docstring, none for a second responsibility.
 MAX_MODULE_LINES = 420
@@ -42,13 +44,13 @@ def test_each_layer_is_a_folder_and_each_folder_a_layer():
         assert (ROOT / pkg / Path(*rest) / "__init__.py").is_file(), f"layer {layer!r} is not a package"
     folders = {f"workcycle.{p.parent.relative_to(ROOT).as_posix().replace('/', '.')}"
                for pkg in PACKAGES for p in (ROOT / pkg).rglob("__init__.py") if p.parent != ROOT / pkg}
-    assert folders == set(layers)
+    assert folders == set(layers) | {STAND_ALONE}
 
 
 def test_the_packages_hold_only_layer_folders():
-    """Every module lives in a layer's folder; the one stand-alone tool is the screenshot."""
+    """Every module lives in a layer's folder or in the one stand-alone tool's, the screenshot's."""
     loose = sorted(p.name for pkg in PACKAGES for p in (ROOT / pkg).glob("*.py") if p.name != "__init__.py")
-    assert loose == ["screenshot.py"]
+    assert loose == []
 
 
 @pytest.mark.parametrize("folder", sorted({p.parent for p in _modules()}), ids=lambda p: p.relative_to(ROOT).as_posix())

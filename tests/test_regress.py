@@ -109,7 +109,7 @@ def test_cli_regress_json_and_exit_codes(capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["regress", "--samples", "-1"], "workcycle: error: argument --samples: must be >= 0, got -1\n"),
-    (["regress", "--tolerance", "0"], "workcycle: error: argument --tolerance: must be a finite number > 0, got '0'\n"),
+    (["regress", "--tolerance", "0"], "workcycle: error: argument --tolerance: must be > 0, got 0\n"),
     (["regress", "--x", "1,2"], "workcycle: error: --x: expected 6 comma-separated numbers v1,v2,v3,t1,t2,t3, got 2\n"),
 ])
 def test_cli_regress_bad_input(capsys, argv, message):

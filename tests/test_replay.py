@@ -260,7 +260,7 @@ def test_plan_times_reject_cycles_that_cannot_be_replayed(scenario):
 
 def test_box_plants_are_its_vertices_then_reproducible_random_plants(scenario):
     nominal = Plant(scenario.problem.arm)
-    box = PerturbationRanges(payload=0.2, damping=0.3, friction=0.4, armature=0.05).box(2.0, 3)
+    box = PerturbationRanges(payload=0.4, damping=0.3, friction=0.4, armature=0.05).box(2.0, 3)  # payload [kg]
     a = box_plants(nominal, box, 30, seed=5)
     assert a == box_plants(nominal, box, 30, seed=5)
     assert a != box_plants(nominal, box, 30, seed=6)
@@ -274,13 +274,16 @@ def test_box_plants_are_its_vertices_then_reproducible_random_plants(scenario):
     for name, hi in (("damping", 0.3), ("frictionloss", 0.4), ("armature", 0.05)):
         v = np.array([getattr(p, name) for p, k in a if k == "random"])
         assert np.all((v >= 0) & (v <= hi)) and v.max() > hi / 2
-    with pytest.raises(InputError, match=r"^payload: perturbation fraction must be <= 1, got 1.5$") as e:
-        PerturbationRanges(payload=1.5)
-    assert e.value.field == "payload"
+    # the payload's half-width is in kg, as uncertainty.payload's; the default is ±10 % of nominal
+    assert PerturbationRanges().box(3.0, 3).payload == pytest.approx(0.3, rel=1e-15)
+    with pytest.raises(InputError, match=r"^ranges.payload: the range ±2.5 kg reaches below 0 kg from the "
+                                         r"payload's 2 kg$") as e:
+        PerturbationRanges(payload=2.5).box(2.0, 3)
+    assert e.value.field == "ranges.payload"
     with pytest.raises(InputError) as e:
         PerturbationRanges(friction=-0.1)
-    assert (e.value.field, str(e.value)) == ("friction", ("friction: perturbation range must be a finite number >= 0, "
-                                                         "got -0.1"))
+    assert (e.value.field, str(e.value)) == ("ranges.friction", "ranges.friction: must be a finite number in "
+                                                                "[0, 1e+06], got -0.1")
 
 
 def test_robustness_of_an_optimum_on_its_limits(scenario):
@@ -354,8 +357,11 @@ def test_cli_validate_bad_result_file(capsys, tmp_path, content, message):
     (["validate", "--x", "0.001,0.5,0.5,0,0,0"],
      "--x: the cycle lasts 1270 s, beyond the replay horizon of 20 s (twice the cycle-time cap)"),
     (["validate", "--x", "0.5,0.5,0.5,0,0,0", "--perturb", "-2"], "argument --perturb: must be >= 0, got -2"),
-    (["validate", "--x", "0.5,0.5,0.5,0,0,0", "--perturb-payload", "2"],
-     "argument --perturb-payload: must be a finite number >= 0 and <= 1, got '2'"),
+    (["validate", "--x", "0.5,0.5,0.5,0,0,0", "--perturb", "0", "--perturb-payload", "2.5"],
+     "--perturb-payload: the range ±2.5 kg reaches below 0 kg from the payload's 2 kg"),
+    (["validate", "--x", "0.5,0.5,0.5,0,0,0", "--perturb-payload", "0.2"],
+     "argument --perturb-payload: sets the box of --perturb N, which is not given (--perturb 0 replays the box's "
+     "vertices alone)"),
 ])
 def test_cli_validate_bad_input(capsys, argv, message):
     assert main(argv) == 2

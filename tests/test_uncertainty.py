@@ -129,7 +129,7 @@ def test_the_robust_optimum_keeps_every_vertex_within_the_limits_and_the_nominal
     ("[uncertainty]\nfriction = [0.1, 0.1]\n", "uncertainty.friction",
      "expected a scalar or 3 values, one per joint of the arm, got 2"),
     ("[uncertainty]\ndamping = -1.0\n", "uncertainty.damping", "must be >= 0, got -1.0"),
-    ("[uncertainty]\nmass_scale = 150\n", "uncertainty.mass_scale", "must be <= 100, got 150"),
+    ("[uncertainty]\nmass_scale = 150\n", "uncertainty.mass_scale", "must be < 100, got 150"),
 ])
 def test_bad_uncertainty_names_the_field(text, field, reason):
     with pytest.raises(InputError) as e:

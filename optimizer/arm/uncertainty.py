@@ -30,14 +30,14 @@ from workcycle.optimizer.base.errors import InputError
 __all__ = ["Uncertainty"]
 
 
-def _joint_values(name: str, value, n: int, hi: float = math.inf) -> np.ndarray:
+def _joint_values(name: str, value, n: int, hi: float = math.inf, hi_open: bool = False) -> np.ndarray:
     a = np.array(value, dtype=float)
     if a.shape == ():
         a = np.full(n, float(a))
     if a.shape != (n,):
         raise InputError(name, f"expected a scalar or {n} values, one per joint, got shape {a.shape}")
-    if not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a > hi):
-        raise InputError(name, f"values must be finite and in [0, {hi:g}], got {a.tolist()}")
+    if not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a >= hi if hi_open else a > hi):
+        raise InputError(name, f"values must be finite and in [0, {hi:g}{')' if hi_open else ']'}, got {a.tolist()}")
     a.setflags(write=False)
     return a
 
@@ -48,8 +48,9 @@ class Uncertainty:
 
     Attributes:
       payload: half-width of the payload's range [kg]: the payload lies in nominal ± payload.
-      mass_scale: (n,) half-width of each link's mass scale (fraction: 0.1 is ±10 %): the
-        link's mass, first moment and inertia all scale by a factor in [1 − s, 1 + s].
+      mass_scale: (n,) half-width of each link's mass scale (fraction: 0.1 is ±10 %), below 1
+        (at 1 a link of the box has no mass): the link's mass, first moment and inertia all
+        scale by a factor in [1 − s, 1 + s].
       damping: (n,) largest viscous damping of each joint [N·m·s/rad], from 0.
       friction: (n,) largest Coulomb friction of each joint [N·m], from 0.
       armature: (n,) largest rotor inertia reflected to each joint [kg·m²], from 0.
@@ -66,7 +67,7 @@ class Uncertainty:
             raise InputError("payload", f"must be a finite number >= 0 [kg], got {self.payload!r}")
         n = np.size(self.damping)
         object.__setattr__(self, "payload", float(self.payload))
-        object.__setattr__(self, "mass_scale", _joint_values("mass_scale", self.mass_scale, n, hi=1.0))
+        object.__setattr__(self, "mass_scale", _joint_values("mass_scale", self.mass_scale, n, hi=1.0, hi_open=True))
         for name in ("damping", "friction", "armature"):
             object.__setattr__(self, name, _joint_values(name, getattr(self, name), n))
 

@@ -172,8 +172,10 @@ FIELDS: dict[str, dict[str, Field]] = {
     "uncertainty": {
         "payload": Field("float", 0.0, "kg", "half-width of the payload's range: it lies in "
                          "robot.payload ± this", lo=0, hi=1e6),
+        # Below 100 %: at 100 % the lightest plant of the box has a link of no mass, which no
+        # simulator can integrate (MuJoCo refuses a moving body's mass and inertia <= mjMINVAL).
         "mass_scale": Field("joints", 0.0, "%", "half-width of each link's mass scale (mass, first moment "
-                            "and inertia together)", lo=0, hi=100.0),
+                            "and inertia together), below 100", lo=0, hi=100.0, hi_open=True),
         "damping": Field("joints", 0.0, "N·m·s/rad", "largest viscous damping of each joint", lo=0, hi=1e6),
         "friction": Field("joints", 0.0, "N·m", "largest Coulomb friction of each joint", lo=0, hi=1e6),
         "armature": Field("joints", 0.0, "kg·m²", "largest rotor inertia reflected to each joint", lo=0,

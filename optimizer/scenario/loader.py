@@ -121,6 +121,9 @@ MAX_NAME = 64
 #: the bidirectional overrides, which reorder what a terminal shows) and line or paragraph
 #: separators. Printed raw, they could rewrite the terminal or hide text.
 _UNPRINTABLE = ("Cc", "Cf", "Zl", "Zp")
+#: The smallest mass [kg] and principal inertia [kg·m²] a link of a plant may have: MuJoCo's
+#: mjMINVAL (mjmodel.h), below which it refuses a moving body.
+_LIGHTEST = 1e-15
 #: The controls a description may hold (it is free text, possibly several lines).
 _DESCRIPTION_CONTROLS = "\t\n\r"
 
@@ -191,6 +194,11 @@ def _uncertainty(t: dict, arm: Arm) -> Uncertainty:
     if not box.empty and not isinstance(arm, ArmParams):
         raise ScenarioError("uncertainty", "a robust search is available for the 3R arm in closed form; a "
                             "general chain is searched for its nominal plant only")
+    for i, s in enumerate(box.mass_scale):  # the box's lightest plant must be one a simulator accepts
+        lightest = (1.0 - s) * np.array([arm.masses[i], *arm.inertia[i]])
+        if s and lightest.min() <= _LIGHTEST:
+            raise ScenarioError("uncertainty.mass_scale", f"at {100 * s:.15g} % link {i + 1}'s lightest plant has a mass "
+                                f"or inertia of {lightest.min():.3g} (kg, kg·m²), not above {_LIGHTEST:g}")
     return box
 
 

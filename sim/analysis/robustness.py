@@ -34,13 +34,14 @@ from workcycle.optimizer.arm import dynamics
 from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.schema import FIELDS
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.sim.plant.model import Plant
 from workcycle.sim.validate.checks import ValidationReport, validate
 from workcycle.sim.validate.replay import plan
 
-__all__ = ["DERIVED_MARGIN", "PerturbationRanges", "RobustnessReport", "box_plants", "perturbed_thresholds",
-           "robustness", "scenario_box"]
+__all__ = ["DERIVED_MARGIN", "PAYLOAD_SHARE", "PerturbationRanges", "RobustnessReport", "box_plants",
+           "perturbed_thresholds", "robustness", "scenario_box"]
 
 #: A derived threshold is this many times the static error the box's largest torque deviation
 #: causes against the PD gains (kp·e = Δτ): room for the dynamic response and the coupling
@@ -48,19 +49,28 @@ __all__ = ["DERIVED_MARGIN", "PerturbationRanges", "RobustnessReport", "box_plan
 DERIVED_MARGIN = 2.0
 
 
+#: The payload's half-width of :class:`PerturbationRanges` where none is given: this share of
+#: the nominal payload (±10 %).
+PAYLOAD_SHARE = 0.1
+
+
 @dataclasses.dataclass(frozen=True)
 class PerturbationRanges:
     """A box given as ranges, for ``workcycle validate --perturb`` of a scenario without
-    ``[uncertainty]``.
+    ``[uncertainty]``. The ranges have the units and bounds of the ``[uncertainty]`` fields they
+    stand for (:data:`workcycle.optimizer.config.schema.FIELDS`).
 
     Attributes:
-      payload: the payload mass within nominal·(1 ± payload) (default ±10 %).
+      payload: half-width of the payload's range [kg]: the payload lies in nominal ± payload
+        (None: :data:`PAYLOAD_SHARE` of the nominal payload, ±10 %).
       damping: viscous damping of each joint in [0, damping] N·m·s/rad (default 0.1).
       friction: dry friction of each joint in [0, friction] N·m (default 0.1).
       armature: rotor inertia of each joint in [0, armature] kg·m² (default 0.01).
+    Raises:
+      InputError: ``ranges.<name>`` for a range that is not finite, below 0 or above its field's bound.
     """
 
-    payload: float = 0.1
+    payload: float | None = None
     damping: float = 0.1
     friction: float = 0.1
     armature: float = 0.01
@@ -68,14 +78,23 @@ class PerturbationRanges:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise InputError(f.name, f"perturbation range must be a finite number >= 0, got {v!r}")
-        if self.payload > 1:
-            raise InputError("payload", f"perturbation fraction must be <= 1, got {self.payload!r}")
+            if v is None and f.name == "payload":
+                continue
+            hi = FIELDS["uncertainty"][f.name].hi
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= hi):
+                raise InputError(f"ranges.{f.name}", f"must be a finite number in [0, {hi:g}], got {v!r}")
 
     def box(self, payload: float, n: int) -> Uncertainty:
-        """The box of an arm of n joints carrying ``payload`` [kg]."""
-        return Uncertainty(payload=self.payload * payload, mass_scale=np.zeros(n), damping=np.full(n, self.damping),
+        """The box of an arm of n joints carrying ``payload`` [kg].
+
+        Raises:
+          InputError: ``ranges.payload`` when its range reaches below 0 kg.
+        """
+        half = PAYLOAD_SHARE * payload if self.payload is None else float(self.payload)
+        if half > payload:
+            raise InputError("ranges.payload", f"the range ±{half:g} kg reaches below 0 kg from the "
+                             f"payload's {payload:g} kg")
+        return Uncertainty(payload=half, mass_scale=np.zeros(n), damping=np.full(n, self.damping),
                            friction=np.full(n, self.friction), armature=np.full(n, self.armature))
 
 

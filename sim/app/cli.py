@@ -19,7 +19,6 @@ Exit status:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import errno
 import math
 import os
@@ -30,10 +29,11 @@ from pathlib import Path
 
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import x_form
-from workcycle.optimizer.scenario.loader import ASSETS, SEED_MAX, shipped_scenarios
+from workcycle.optimizer.config.schema import FIELDS
+from workcycle.optimizer.scenario.loader import ASSETS, shipped_scenarios
 from workcycle.optimizer.search.pareto import POINTS
 from workcycle.sim.analysis.regress import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
-from workcycle.sim.analysis.robustness import PerturbationRanges, robustness
+from workcycle.sim.analysis.robustness import PAYLOAD_SHARE, PerturbationRanges, robustness, scenario_box
 from workcycle.sim.jobs import commands as jobs
 from workcycle.sim.jobs import pareto as pareto_job
 from workcycle.sim.jobs import pipeline
@@ -64,6 +64,8 @@ def _flag(args, field: str) -> str:
         return "--result"
     if field in ("x", "result", "out", "points", "plots", "samples"):
         return "--" + field
+    if field.startswith("ranges."):  # validate's box: --perturb-payload, ...
+        return "--perturb-" + field.removeprefix("ranges.")
     return field
 
 
@@ -121,11 +123,13 @@ def cmd_validate(args) -> int:
                 jobs.check_fingerprint(sc, made_for)
             except InputError as e:
                 raise InputError(e.field, f"{e.reason}; --force replays it anyway") from None
-    given = [getattr(args, f"perturb_{k}") for k in ("payload", "damping", "friction", "armature")]
-    ranges = None  # the scenario's [uncertainty], or the ranges' defaults where it has none
-    if any(v is not None for v in given):
-        d = dataclasses.astuple(PerturbationRanges())
-        ranges = PerturbationRanges(*[d[i] if v is None else v for i, v in enumerate(given)])
+    given = {k: getattr(args, f"perturb_{k}") for k in _RANGES if getattr(args, f"perturb_{k}") is not None}
+    if given and args.perturb is None:  # a box that would not be replayed: refused, not ignored
+        raise UsageError(f"argument --perturb-{next(iter(given))}: sets the box of --perturb N, which is not given "
+                         "(--perturb 0 replays the box's vertices alone)")
+    ranges = PerturbationRanges(**given) if given else None  # None: the scenario's [uncertainty] or the defaults
+    if args.perturb is not None:
+        scenario_box(sc, ranges)  # a box whose plants cannot exist is refused before any replay
     report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
     rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
                      open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb is not None else None)
@@ -167,46 +171,46 @@ def cmd_pareto(args) -> int:
 
 
 # -- the parsers ------------------------------------------------------------------------------
-def _whole_number(minimum: int, maximum: int):
-    """An argparse type: a whole number in [minimum, maximum] (argparse names the option)."""
+def _number(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False, field: str | None = None):
+    """An argparse type: a finite number in [lo, hi] (> lo where lo_open), a whole one if integer
+    (argparse names the option). ``field`` names the scenario field the flag stands for, whose
+    bounds these are; the bounds and the field are attributes of the type, for the tests."""
 
-    def parse(text):
+    def parse(text: str):
         try:
-            v = int(text) if len(text) <= 30 else None
+            v = (int(text) if len(text) <= 30 else None) if integer else float(text)
         except ValueError:
             v = None
         if v is None:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text[:40]!r}")
-        if v < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {v}")
-        if v > maximum:
-            raise argparse.ArgumentTypeError(f"must be <= {maximum:,}, got {v}")
+            raise argparse.ArgumentTypeError(f"expected a {'whole number' if integer else 'number'}, "
+                                             f"got {text[:40]!r}")
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text[:40]!r}")
+        if v < lo or (lo_open and v == lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if lo_open else '>='} {lo:g}, got {text[:40]}")
+        if v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:,}, got {text[:40]}" if integer else
+                                             f"must be <= {hi:g}, got {text[:40]}")
         return v
 
+    parse.bounds, parse.lo_open, parse.integer, parse.field = (lo, hi), lo_open, integer, field
     return parse
+
+
+def _field(name: str):
+    """An argparse type with the bounds of the scenario field ``name`` (``section.key``)."""
+    section, _, key = name.rpartition(".")
+    f = FIELDS[section][key]
+    return _number(f.lo, f.hi, integer=f.kind == "int", lo_open=f.lo_open, field=name)
 
 
 #: Seeds of numpy.random.default_rng, as the scenario's `seed` field takes them.
-_seed = _whole_number(0, SEED_MAX)
-_particles = _whole_number(2, 100_000)
-_iterations = _whole_number(1, 1_000_000)
-
-
-def _amount(positive: bool = False, hi: float | None = None):
-    """An argparse type: a finite number >= 0 (> 0 if positive, <= hi if given)."""
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not math.isfinite(v) or v < 0 or (positive and v == 0) or (hi is not None and v > hi):
-            need = "> 0" if positive else ">= 0"
-            need += f" and <= {hi:g}" if hi is not None else ""
-            raise argparse.ArgumentTypeError(f"must be a finite number {need}, got {text!r}")
-        return v
-
-    return parse
+_seed = _field("seed")
+#: The box of validate --perturb: the [uncertainty] fields each range stands for.
+_RANGES = ("payload", "damping", "friction", "armature")
+# regress's tolerances: the largest torque limit (1e9 N·m) and inertia (1e6 kg·m²) the schema
+# allows bound the absolute ones; a relative difference beyond 1 is as large as the value itself.
+_TORQUE_MAX, _INERTIA_MAX, _RELATIVE_MAX = 1e9, 1e6, 1.0
 
 
 def _add_harness_commands(sub) -> None:
@@ -218,14 +222,14 @@ def _add_harness_commands(sub) -> None:
     r.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x* where it fits the scenario, "
                         "else a synchronised motion)")
-    r.add_argument("--samples", type=_whole_number(0, 1_000_000), default=1000,
+    r.add_argument("--samples", type=_number(0, 1_000_000, integer=True), default=1000,
                    help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
     r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
-    r.add_argument("--tolerance", type=_amount(positive=True), default=TORQUE_TOLERANCE,
+    r.add_argument("--tolerance", type=_number(0, _TORQUE_MAX, lo_open=True), default=TORQUE_TOLERANCE,
                    help=f"largest torque difference accepted [N·m] (default {TORQUE_TOLERANCE:g})")
-    r.add_argument("--mass-tolerance", type=_amount(positive=True), default=MASS_TOLERANCE,
+    r.add_argument("--mass-tolerance", type=_number(0, _INERTIA_MAX, lo_open=True), default=MASS_TOLERANCE,
                    help=f"largest mass-matrix difference accepted [kg·m²] (default {MASS_TOLERANCE:g})")
-    r.add_argument("--relative-tolerance", type=_amount(), default=RELATIVE_TOLERANCE,
+    r.add_argument("--relative-tolerance", type=_number(0, _RELATIVE_MAX), default=RELATIVE_TOLERANCE,
                    help="where a joint's difference exceeds its absolute tolerance, the largest relative "
                         f"difference accepted (default {RELATIVE_TOLERANCE:g}; 0: absolute only)")
     r.add_argument("--json", action="store_true", help="print one JSON object")
@@ -246,19 +250,20 @@ def _add_harness_commands(sub) -> None:
     v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
                    help="evaluate the analytic torque of each step at its midpoint (default) or at its start")
     v.add_argument("--json", action="store_true", help="print one JSON object")
-    v.add_argument("--perturb", type=_whole_number(0, 10_000), default=None, metavar="N",
+    v.add_argument("--perturb", type=_field("uncertainty.plants"), default=None, metavar="N",
                    help="also replay on every vertex of the box of plants ([uncertainty], or the ranges "
                         "below) and on N random plants in it")
     v.add_argument("--perturb-seed", type=_seed, default=0, metavar="S",
                    help="seed of the sampled plants (default 0)")
     d = PerturbationRanges()
-    v.add_argument("--perturb-payload", type=_amount(hi=1.0), metavar="F",
-                   help=f"a box instead of [uncertainty]: payload mass within ±F of nominal (default {d.payload:g})")
-    v.add_argument("--perturb-damping", type=_amount(), metavar="B",
+    v.add_argument("--perturb-payload", type=_field("uncertainty.payload"), metavar="KG",
+                   help=f"a box instead of [uncertainty] (with --perturb): payload within nominal ± KG kg "
+                        f"(default: ±{PAYLOAD_SHARE:.0%} of nominal)")
+    v.add_argument("--perturb-damping", type=_field("uncertainty.damping"), metavar="B",
                    help=f"joint damping in [0, B] N·m·s/rad (default {d.damping:g})")
-    v.add_argument("--perturb-friction", type=_amount(), metavar="F",
+    v.add_argument("--perturb-friction", type=_field("uncertainty.friction"), metavar="F",
                    help=f"joint dry friction in [0, F] N·m (default {d.friction:g})")
-    v.add_argument("--perturb-armature", type=_amount(), metavar="A",
+    v.add_argument("--perturb-armature", type=_field("uncertainty.armature"), metavar="A",
                    help=f"rotor armature in [0, A] kg·m² (default {d.armature:g})")
     v.set_defaults(func=cmd_validate)
 
@@ -271,7 +276,7 @@ def _add_pareto_command(sub) -> None:
                     "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
                     "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
     p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
-    p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
+    p.add_argument("--points", type=_number(2, 200, integer=True), default=POINTS,
                    help=f"number of caps swept, >= 2 (default {POINTS})")
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
@@ -293,9 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     o = sub.add_parser("optimize", help="search the best cycle on the analytic model")
     o.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
-    o.add_argument("--particles", type=_particles,
+    o.add_argument("--particles", type=_field("search.particles"),
                    help="swarm size (the paper's search) or swarm size of each run (default search)")
-    o.add_argument("--iterations", type=_iterations, help="iteration limit")
+    o.add_argument("--iterations", type=_field("search.iterations"), help="iteration limit")
     o.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
     o.add_argument("--json", action="store_true", help="print one JSON object")
     o.set_defaults(func=cmd_optimize)
