@@ -228,3 +228,163 @@ def test_a_kernel_just_compiled_and_one_from_the_cache_give_the_same_bits(tmp_pa
                                  env=env, check=True).stdout for _ in range(2))
     assert any((tmp_path / "cache").rglob("*.nbi")), "the first process did not fill the cache"
     assert cold == warm
+
+
+# -- a replay that diverges (issue 20, case 1) ---------------------------------------------------
+# A PD loop far beyond the integrator's stability: kp = 1e9 N·m/rad on the paper's arm at a 10 ms
+# step (ω·dt ≈ 300, RK4 is stable below about 2.8), with torque limits of 1e9 N·m that leave the
+# drives unclamped. The replay goes non-finite within a few steps, as the UR5e with a 10 t payload
+# does (the issue's case), in a fraction of its time.
+DIVERGING = ("[limits]\ntorque = 1e9\n\n[validation]\ntimestep = 0.01\nkp = 1e9\nkd = 0.0\n\n"
+             "[search]\nmax_evaluations = 100\n")
+
+
+def test_a_diverged_replay_is_recorded(tmp_path):
+    """The recording of a replay that went non-finite: written whole, and it reads back."""
+    import numpy as np
+    from rerun.chunk import RrdReader
+
+    from workcycle.optimizer.scenario.loader import loads
+    from workcycle.sim.recording.run import write_recording
+    from workcycle.sim.validate.checks import validate
+
+    sc = loads(DIVERGING)
+    report = validate(sc, [0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])
+    assert not report.replay.finite and np.isnan(report.replay.q_sim[-1]).all()  # the premise: it diverged
+    path = write_recording(tmp_path / "recording.rrd", sc, report.replay, [], [])
+    entities = {c.entity_path for c in RrdReader(path).stream().to_chunks()}
+    assert {"/world/scale", "/world/path/simulated", "/torque/j1/applied"} <= entities
+
+
+@pytest.mark.slow
+def test_a_run_whose_replay_diverges_publishes_a_failing_run(tmp_path, cli):
+    (tmp_path / "s.toml").write_text(DIVERGING, encoding="utf-8")
+    code, out, err = cli("run", tmp_path / "s.toml", "--out", tmp_path / "runs", "--json")
+    assert code == 1, err
+    assert "Traceback" not in err
+    doc = json.loads(out)
+    folder = Path(doc["folder"])
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == [folder.name]  # published, nothing staged
+    verify_folder(folder)
+    assert doc["passed"] is False
+    simulation = next(c for c in doc["validation"]["checks"] if c["check"] == "simulation")
+    assert simulation["passed"] is False and "non-finite state" in simulation["detail"]
+    assert json.loads((folder / "result.json").read_text(encoding="utf-8"))["passed"] is False
+
+
+# -- the screenshot tool under signals (issue 20, case 3 and 4), with a stub Xvfb -----------------
+# The stub only sleeps, under a name holding its folder's path, so that `ps` finds it (and
+# nothing else) after the tool has gone; it never names a display, as an Xvfb that hangs.
+_STUB_SLEEP = '#!/bin/bash\nexec -a "$0-stub" sleep 600\n'
+# Longest wait for the tool to start its Xvfb, and for it to exit once signalled [s].
+_STUB_START, _EXIT = 120, 60
+
+
+def _stub_xvfb(folder: Path, script: str) -> dict:
+    """An environment whose PATH finds the stub script as Xvfb first."""
+    folder.mkdir()
+    (folder / "Xvfb").write_text(script, encoding="utf-8")
+    (folder / "Xvfb").chmod(0o755)
+    return dict(os.environ, PATH=f"{folder}{os.pathsep}{os.environ['PATH']}")
+
+
+def _processes_under(marker: str) -> list[str]:
+    """Every process on the machine whose command line holds marker (`ps`)."""
+    out = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True, check=True).stdout
+    return [line for line in out.splitlines() if marker in line]
+
+
+def _children(pid: int) -> list[str]:
+    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    return out.splitlines()
+
+
+def _start_screenshot(rrd: Path, out: Path, env: dict, *extra) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "workcycle.sim.screenshot", str(rrd), "--out", str(out), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+@pytest.mark.parametrize("sig,code,line", [(signal.SIGINT, 130, "screenshot: interrupted\n"),
+                                           (signal.SIGTERM, 143, "screenshot: terminated (SIGTERM)\n"),
+                                           (signal.SIGHUP, 129, "screenshot: terminated (SIGHUP)\n")])
+def test_a_signalled_screenshot_ends_its_xvfb(tmp_path, sig, code, line):
+    stub = tmp_path / "stub"
+    env = _stub_xvfb(stub, _STUB_SLEEP)
+    _tiny_recording(tmp_path / "a.rrd")
+    p = _start_screenshot(tmp_path / "a.rrd", tmp_path / "shots", env)
+    deadline = time.monotonic() + _STUB_START
+    while not any(str(stub) in c for c in _children(p.pid)):  # Xvfb started: the tool waits for its display
+        assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+        time.sleep(0.05)
+    p.send_signal(sig)
+    out, err = p.communicate(timeout=_EXIT)
+    assert (p.returncode, out, err) == (code, "", line)
+    assert _processes_under(str(stub)) == []  # no child survives
+    assert not (tmp_path / "shots").exists()  # nothing made
+
+
+@pytest.mark.parametrize("script,reason", [
+    ("#!/bin/sh\nexit 1\n", "Xvfb exited at start (exit status 1)"),
+    ("#!/bin/sh\nkill -TERM $$\n", "Xvfb was ended by signal 15 (SIGTERM) at start"),
+])
+def test_an_xvfb_that_fails_is_reported_as_its_own_failure(tmp_path, script, reason):
+    env = _stub_xvfb(tmp_path / "stub", script)
+    _tiny_recording(tmp_path / "a.rrd")
+    p = _start_screenshot(tmp_path / "a.rrd", tmp_path / "shots", env)
+    out, err = p.communicate(timeout=_STUB_START)
+    assert (p.returncode, out, err) == (3, "", f"screenshot: unavailable: {reason}\n")
+    assert not (tmp_path / "shots").exists()  # --out is made only once the viewer answers
+
+
+@pytest.mark.slow
+def test_an_xvfb_that_never_names_a_display_is_ended(tmp_path):
+    stub = tmp_path / "stub"
+    env = _stub_xvfb(stub, _STUB_SLEEP)
+    _tiny_recording(tmp_path / "a.rrd")
+    p = _start_screenshot(tmp_path / "a.rrd", tmp_path / "shots", env)
+    out, err = p.communicate(timeout=_STUB_START)
+    assert (p.returncode, out) == (3, "")
+    assert err == "screenshot: unavailable: Xvfb did not name its display within 10 s\n"
+    assert _processes_under(str(stub)) == [] and not (tmp_path / "shots").exists()
+
+
+def _listening(pid: int) -> list[str]:
+    """The local addresses on which process pid listens for TCP connections (`ss`)."""
+    out = subprocess.run(["ss", "-Hltnp"], capture_output=True, text=True, check=True).stdout
+    return [line.split()[3] for line in out.splitlines() if f"pid={pid}," in line]
+
+
+@pytest.mark.slow
+def test_the_viewer_listens_on_loopback_only_and_is_ended_on_sigterm(tmp_path):
+    """With the real Xvfb and viewer (skipped where they cannot run): the viewer binds
+    127.0.0.1, and SIGTERM while it loads ends it and Xvfb (issue 20, cases 3 and 5)."""
+    from workcycle.sim.screenshot import Unavailable, viewer_binary
+
+    if shutil.which("Xvfb") is None or shutil.which("ss") is None:
+        pytest.skip("needs Xvfb and ss")
+    try:
+        exe = str(viewer_binary())
+    except Unavailable as e:
+        pytest.skip(str(e))
+    _tiny_recording(tmp_path / "a.rrd")
+    p = _start_screenshot(tmp_path / "a.rrd", tmp_path / "shots", dict(os.environ))
+    deadline, addresses, children = time.monotonic() + _STUB_START, [], []
+    while not addresses:
+        if p.poll() is not None:
+            out, err = p.communicate()
+            if p.returncode == 3:
+                pytest.skip(err.strip())
+            pytest.fail(f"the tool exited with {p.returncode} before its viewer listened: {err}")
+        assert time.monotonic() < deadline, "the viewer never listened"
+        children = _children(p.pid)
+        viewer = [int(c.split()[0]) for c in children if exe in c]
+        addresses = _listening(viewer[0]) if viewer else []
+        time.sleep(0.1)
+    assert all(a.startswith("127.0.0.1:") for a in addresses), addresses
+    pids = [c.split()[0] for c in children]
+    assert len(pids) == 2  # Xvfb and the viewer
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=_EXIT)
+    assert (p.returncode, err) == (143, "screenshot: terminated (SIGTERM)\n")
+    alive = subprocess.run(["ps", "-o", "pid=", "-p", ",".join(pids)], capture_output=True, text=True).stdout
+    assert alive.split() == []  # no child survives

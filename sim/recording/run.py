@@ -280,9 +280,16 @@ def arm_frame_indices(time, period: float = ARM_FRAME_PERIOD) -> np.ndarray:
     return idx
 
 
+def _finite_rows(points: np.ndarray) -> np.ndarray:
+    """The points (m, 3) [m] whose coordinates are all finite: a replay that diverged holds NaN
+    from the step it was stopped at (:mod:`workcycle.sim.validate.replay`)."""
+    return points[np.all(np.isfinite(points), axis=-1)]
+
+
 def _scene_scale(points: np.ndarray) -> float:
-    """The scene's size against the paper's arm's: points (m, 3) [m] -> a factor for the arm's radii."""
-    return float(np.clip(np.max(np.ptp(points, axis=0)) / _PAPER_SCENE, 0.1, 10.0))
+    """The scene's size against the paper's arm's: points (m, 3) [m], of which the finite ones
+    count -> a factor for the arm's radii."""
+    return float(np.clip(np.max(np.ptp(_finite_rows(points), axis=0)) / _PAPER_SCENE, 0.1, 10.0))
 
 
 def _nice_length(span: float) -> float:
@@ -294,7 +301,9 @@ def _nice_length(span: float) -> float:
 
 def _log_scale(rec, points: np.ndarray, path: np.ndarray) -> None:
     """A scale bar on the floor under the middle of the end effector's path (points the view
-    frames, path (T, 3) [m]), along x, and the base frame's axes."""
+    frames, of which the finite ones count, and the planned path (T, 3) [m]), along x, and the
+    base frame's axes."""
+    points = _finite_rows(points)
     lo, hi = points.min(axis=0), points.max(axis=0)
     length = _nice_length(float(np.max(hi[:2] - lo[:2])))
     middle = np.append(np.mean(path[:, :2], axis=0), 0.0)
