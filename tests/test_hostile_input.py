@@ -464,3 +464,174 @@ def test_a_copy_of_an_mjcf_scenario_reloads_to_the_same_problem(tmp_path):
     assert fingerprint(again) == fingerprint(sc)
     with pytest.raises(InputError, match="does not read its arm from an MJCF"):
         resolved_with_mjcf(load(), "robot.xml")
+
+
+# -- issue 20: a box whose plants cannot exist ----------------------------------------------------
+@pytest.mark.parametrize("value, message", [
+    ("100", "uncertainty.mass_scale: must be < 100, got 100"),
+    ("[10, 100, 10]", "uncertainty.mass_scale[1]: must be < 100, got 100"),
+    # 1 − s = 1e-16 leaves the paper's link 1 a smallest principal inertia of 3.3e-18 kg·m²
+    ("99.99999999999999", "uncertainty.mass_scale: at 99.99999999999999 % link 1's lightest plant has a mass or "
+                          "inertia of 3.33e-18 (kg, kg·m²), not above 1e-15"),
+])
+def test_a_box_whose_lightest_plant_cannot_exist_is_refused_at_load(value, message, here, cli):
+    (here / "s.toml").write_text(f"[uncertainty]\npayload = 0.2\nmass_scale = {value}\n", encoding="utf-8")
+    code, out, err = cli("run", "s.toml", "--out", here / "runs")
+    _assert_bad_input(code, out, err, "uncertainty.mass_scale")
+    assert err == f"workcycle: error: {message}\n"
+    assert _listing(here) == {"s.toml"}
+
+
+# -- issue 20: every numeric flag has its field's finite bounds -----------------------------------
+#: What each numeric flag stands for: a scenario field (whose bounds it must have), or None for
+#: a flag of the command line alone (which must still have finite bounds).
+FLAG_FIELDS = {
+    "--seed": "seed", "--perturb-seed": "seed", "--particles": "search.particles",
+    "--iterations": "search.iterations", "--perturb": "uncertainty.plants",
+    "--perturb-payload": "uncertainty.payload", "--perturb-damping": "uncertainty.damping",
+    "--perturb-friction": "uncertainty.friction", "--perturb-armature": "uncertainty.armature",
+    "--points": None, "--samples": None, "--tolerance": None, "--mass-tolerance": None,
+    "--relative-tolerance": None,
+}
+#: The options that take text, not a number.
+TEXT_OPTIONS = {"--x", "--result", "--out", "--algorithm", "--feedforward"}
+
+
+def _numeric_options():
+    import argparse
+
+    from workcycle.sim.app.cli import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    for command, parser in sub.choices.items():
+        for a in parser._actions:
+            if a.option_strings and a.nargs != 0 and a.option_strings[0] not in TEXT_OPTIONS | {"-h"}:
+                yield command, a
+
+
+NUMERIC_OPTIONS = sorted({(c, a.option_strings[0]) for c, a in _numeric_options()})
+
+
+def test_the_walk_finds_every_numeric_flag():
+    assert {flag for _, flag in NUMERIC_OPTIONS} == set(FLAG_FIELDS)
+
+
+@pytest.mark.parametrize("command, flag", NUMERIC_OPTIONS)
+def test_every_numeric_flag_has_its_fields_finite_bounds(command, flag, cli):
+    action = next(a for c, a in _numeric_options() if (c, a.option_strings[0]) == (command, flag))
+    parse = action.type
+    lo, hi = parse.bounds
+    assert math.isfinite(lo) and math.isfinite(hi) and lo < hi
+    field = FLAG_FIELDS[flag]
+    if field is not None:
+        section, _, key = field.rpartition(".")
+        f = FIELDS[section][key]
+        assert (parse.field, lo, hi, parse.lo_open, parse.integer) == (field, f.lo, f.hi, f.lo_open, f.kind == "int")
+    # the bounds hold: both ends accepted (unless open), beyond them, non-finite and huge refused
+    assert parse(str(hi)) == hi
+    if not parse.lo_open:
+        assert parse(str(lo)) == lo
+    beyond = [str(lo), str(hi * 10 + 1), "-1", "nan", "inf", "-inf", "1e308", "1" + "0" * 400]
+    for text in beyond[0 if parse.lo_open else 1:]:
+        if text == "-1" and lo < -1:
+            continue
+        code, out, err = cli(command, flag, text)
+        assert code == 2 and out == "", (flag, text, code, err)
+        assert err.startswith(f"workcycle: error: argument {flag}: ") and err.count("\n") == 1, err
+
+
+def test_a_huge_perturbation_range_is_refused(cli, here):
+    """The issue's case: --perturb-damping 1e300 printed a 300-digit number."""
+    code, out, err = cli("validate", "--x", X, "--perturb", "0", "--perturb-damping", "1e300")
+    assert (code, out, err) == (2, "", "workcycle: error: argument --perturb-damping: must be <= 1e+06, got 1e300\n")
+    assert _listing(here) == set()
+
+
+@pytest.mark.parametrize("flag", ["--perturb-payload", "--perturb-damping", "--perturb-friction", "--perturb-armature"])
+def test_a_box_flag_without_perturb_is_refused(flag, cli, here):
+    code, out, err = cli("validate", "--x", X, flag, "0.1")
+    assert (code, out) == (2, "")
+    assert err == (f"workcycle: error: argument {flag}: sets the box of --perturb N, which is not given "
+                   "(--perturb 0 replays the box's vertices alone)\n")
+
+
+def test_the_payload_range_is_in_kg(cli):
+    """--perturb-payload is a half-width in kg, as uncertainty.payload: the paper's 2 kg ± 0.5 kg."""
+    code, out, err = cli("validate", "--x", X, "--perturb", "0", "--perturb-payload", "0.5", "--perturb-damping",
+                         "0", "--perturb-friction", "0", "--perturb-armature", "0", "--json")
+    doc = json.loads(out)["perturbed"]
+    assert doc["box"]["payload"] == 0.5
+    assert sorted(r["payload"] for r in doc["results"]) == [1.5, 2.5]
+    code, out, err = cli("validate", "--x", X, "--perturb", "0", "--perturb-payload", "2.5")
+    assert (code, out, err) == (2, "", "workcycle: error: --perturb-payload: the range ±2.5 kg reaches below 0 kg "
+                                       "from the payload's 2 kg\n")
+
+
+# -- issue 20: the screenshot tool's arguments ----------------------------------------------------
+def _screenshot(*argv):
+    """``python -m workcycle.sim.screenshot *argv`` in this process: (exit status, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from workcycle.sim.screenshot import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as e:  # argparse's own errors
+            code = e.code
+    return code, out.getvalue(), err.getvalue()
+
+
+SCREENSHOT_CASES = {
+    "out a file": (["--out", "a.rrd"], "--out: 'a.rrd' exists and is not a folder"),
+    "out under a file": (["--out", "a.rrd/shots"],
+                         "--out: 'a.rrd/shots' lies under '{here}/a.rrd', which is not a folder"),
+    "out /dev/null": (["--out", "/dev/null"], "--out: '/dev/null' exists and is not a folder"),
+    "log a folder": (["--out", "shots", "--log", "."], "--log: '.' is a folder, not a file"),
+    "log under a file": (["--out", "shots", "--log", "a.rrd/log"],
+                         "--log: 'a.rrd/log': its folder '{here}/a.rrd' does not exist or is not a folder"),
+    "time nan": (["--out", "shots", "--time", "nan"],
+                 "argument --time: must be a finite number in [0, 1000] s, got 'nan'"),
+    "time huge": (["--out", "shots", "--time", "1e300"],
+                  "argument --time: must be a finite number in [0, 1000] s, got '1e300'"),
+    "size huge": (["--out", "shots", "--size", "99999x99999"],
+                  "argument --size: each side must be in [64, 7680] points, got '99999x99999'"),
+    "scale": (["--out", "shots", "--scale", "4"], "argument --scale: invalid choice: 4 (choose from 1, 2, 3)"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SCREENSHOT_CASES))
+def test_the_screenshot_tool_refuses_bad_arguments_in_one_line(case, here):
+    import rerun as rr
+
+    rec = rr.RecordingStream("workcycle-test")
+    rec.save(here / "a.rrd")
+    rec.disconnect()
+    argv, message = SCREENSHOT_CASES[case]
+    code, out, err = _screenshot("a.rrd", *argv)
+    assert (code, out) == (2, "")
+    assert err == f"screenshot: error: {message.format(here=here)}\n"
+    assert _listing(here) == {"a.rrd"}  # nothing made
+
+
+def test_the_screenshot_tool_makes_nothing_when_unavailable(here, monkeypatch):
+    (here / "a.rrd").write_bytes(b"")
+    (here / "empty").mkdir()
+    monkeypatch.setenv("PATH", str(here / "empty"))  # no Xvfb
+    code, out, err = _screenshot("a.rrd", "--out", "shots/deep")
+    assert (code, out) == (3, "")
+    assert err == "screenshot: unavailable: Xvfb is not installed (Debian: apt-get install xvfb mesa-vulkan-drivers)\n"
+    assert _listing(here) == {"a.rrd", "empty"}
+
+
+def test_the_screenshot_tools_options_are_parsed():
+    from workcycle.sim.screenshot import build_parser
+
+    a = build_parser().parse_args(["x.rrd", "y.rrd", "--out", "o", "--views", "--time", "2.5", "--size", "800x600",
+                                   "--scale", "1", "--log", "l.txt"])
+    assert (a.recordings, a.out, a.views, a.time, a.size, a.scale, a.log) == (
+        [Path("x.rrd"), Path("y.rrd")], Path("o"), True, 2.5, (800, 600), 1, Path("l.txt"))
+    d = build_parser().parse_args(["x.rrd", "--out", "o"])
+    assert (d.views, d.time, d.size, d.scale, d.log) == (False, None, (1920, 1080), 2, None)

@@ -197,7 +197,8 @@ def _uncertainty(t: dict, arm: Arm) -> Uncertainty:
     for i, s in enumerate(box.mass_scale):  # the box's lightest plant must be one a simulator accepts
         lightest = (1.0 - s) * np.array([arm.masses[i], *arm.inertia[i]]) if s else None
         if lightest is not None and lightest.min() <= _LIGHTEST:
-            raise ScenarioError("uncertainty.mass_scale", f"at {100 * s:.15g} % link {i + 1}'s lightest plant has a mass "
+            given = u["mass_scale"][i] if isinstance(u["mass_scale"], list) else u["mass_scale"]  # [%]
+            raise ScenarioError("uncertainty.mass_scale", f"at {given!r} % link {i + 1}'s lightest plant has a mass "
                                 f"or inertia of {lightest.min():.3g} (kg, kg·m²), not above {_LIGHTEST:g}")
     return box
 
