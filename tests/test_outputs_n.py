@@ -308,6 +308,26 @@ def test_figures_of_six_joints(tmp_path):
         assert np.any(np.all(np.abs(img - c) <= 2, axis=-1)), f"joint colour {c} missing from Fig. 6"
 
 
+def test_figures_of_six_joints_plot_each_joints_data():
+    """Read back from the Figures: each joint's series, in its panel, with its label and unit."""
+    pytest.importorskip("matplotlib")
+    from workcycle.sim.outputs.plots import figures
+
+    figs = figures(SC, REPLAY, HISTORY)
+    top = figs["fig6"].axes[0]
+    by_label = {ln.get_label(): np.asarray(ln.get_ydata()) for ln in top.get_lines()}
+    *panels, _, _ = figs["fig7"].axes
+    assert len(panels) == N
+    for i in range(N):
+        np.testing.assert_array_equal(by_label[f"joint {i + 1} planned"], np.asarray(REPLAY.qd_plan)[:, i])
+        np.testing.assert_array_equal(by_label[f"joint {i + 1} simulated"], np.asarray(REPLAY.qd_sim)[:, i])
+        assert panels[i].get_ylabel() == f"M{i + 1} [N·m]"
+        required = {ln.get_label(): np.asarray(ln.get_ydata()) for ln in panels[i].get_lines()}
+        np.testing.assert_array_equal(required["required (MuJoCo inverse dynamics)"],
+                                      np.asarray(REPLAY.tau_required)[:, i])
+        np.testing.assert_array_equal(required["analytic (feed-forward)"], np.asarray(REPLAY.tau_ff)[:, i])
+
+
 # -- texts -------------------------------------------------------------------------------------
 def _joint_lines(text):
     return [line for line in text.splitlines() if re.match(r"^  \d   ", line)]

@@ -13,7 +13,14 @@ pytest.importorskip("matplotlib")
 from workcycle.optimizer.base.errors import InputError  # noqa: E402
 from workcycle.optimizer.scenario.loader import load  # noqa: E402
 from workcycle.optimizer.search.optimize import optimize  # noqa: E402
-from workcycle.sim.outputs.plots import FILES, require_matplotlib, write_front_plot, write_plots  # noqa: E402
+from workcycle.sim.outputs.plots import (  # noqa: E402
+    FILES,
+    figures,
+    front_figure,
+    require_matplotlib,
+    write_front_plot,
+    write_plots,
+)
 from workcycle.sim.validate.replay import replay as run_replay  # noqa: E402
 
 # A feasible cycle of the paper's scenario near the optimum.
@@ -167,3 +174,106 @@ def test_convergence_has_no_all_zero_panel(inputs, tmp_path, violation, penalty,
     sc, rep, _ = inputs
     write_plots(tmp_path, sc, rep, _history(violation, penalty))
     assert _png_size(tmp_path / FILES["convergence"])[1] == round(height * 120)
+
+
+# -- the figures' data, read back from the matplotlib objects -----------------------------------
+def _line(ax, label):
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == label]
+    return line
+
+
+def _xy(line):
+    return np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
+
+
+def test_fig6_plots_each_joints_planned_and_simulated_velocity_against_time(inputs):
+    sc, rep, history = inputs
+    top, bottom = figures(sc, rep, history)["fig6"].axes
+    assert (top.get_ylabel(), bottom.get_ylabel(), bottom.get_xlabel()) == (
+        "joint velocity [rad/s]", "simulated − planned\n[rad/s]", "time [s]")
+    for i in range(3):
+        for label, series in ((f"joint {i + 1} planned", rep.qd_plan), (f"joint {i + 1} simulated", rep.qd_sim)):
+            t, v = _xy(_line(top, label))
+            np.testing.assert_array_equal(t, rep.time)
+            np.testing.assert_array_equal(v, np.asarray(series)[:, i])
+        t, d = _xy(_line(bottom, f"joint {i + 1}"))
+        np.testing.assert_array_equal(d, np.asarray(rep.qd_sim)[:, i] - np.asarray(rep.qd_plan)[:, i])
+    # the planned and the simulated series differ (a swap would show): tracking is not exact
+    assert np.max(np.abs(np.asarray(rep.qd_sim) - np.asarray(rep.qd_plan))) > 0
+
+
+def test_fig7_plots_each_joints_torques_limits_margin_and_difference(inputs):
+    sc, rep, history = inputs
+    fig = figures(sc, rep, history)["fig7"]
+    *joints, margin_ax, difference_ax = fig.axes
+    lim, req = np.asarray(rep.torque_limit), np.asarray(rep.tau_required)
+    assert len(joints) == 3
+    for i, ax in enumerate(joints):
+        assert ax.get_ylabel() == f"M{i + 1} [N·m]"
+        t, ff = _xy(_line(ax, "analytic (feed-forward)"))
+        np.testing.assert_array_equal(t, rep.time)
+        np.testing.assert_array_equal(ff, np.asarray(rep.tau_ff)[:, i])
+        np.testing.assert_array_equal(_xy(_line(ax, "required (MuJoCo inverse dynamics)"))[1], req[:, i])
+        levels = sorted(float(ln.get_ydata()[0]) for ln in ax.get_lines() if ln.get_linestyle() == "-.")
+        assert levels == [-lim[i], lim[i]]  # the limits ±M_max
+        assert ax.get_title(loc="left").startswith(f"joint {i + 1}: peak |required| {np.max(np.abs(req[:, i])):.3f} of "
+                                         f"{lim[i]:g} N·m")
+        _, m = _xy(_line(margin_ax, f"joint {i + 1}"))
+        np.testing.assert_array_equal(m, np.maximum(lim[i] - np.abs(req[:, i]), m.min()))
+        assert np.all(m > 0)  # this cycle passes: its margin never reaches the floor
+        _, d = _xy(_line(difference_ax, f"joint {i + 1}"))
+        np.testing.assert_allclose(d, (np.asarray(rep.tau_applied)[:, i] - np.asarray(rep.tau_ff)[:, i]) * 1e3,
+                                   rtol=0, atol=0)
+    assert margin_ax.get_yscale() == "log" and margin_ax.get_ylabel() == "M_max − |M required|\n[N·m], log"
+    assert difference_ax.get_ylabel() == "applied − analytic\n[mN·m]" and difference_ax.get_xlabel() == "time [s]"
+
+
+def test_fig8_plots_the_paths_in_each_plane(inputs):
+    sc, rep, history = inputs
+    axes = figures(sc, rep, history)["fig8"].axes
+    arm, q = sc.problem.arm, np.asarray(rep.q_sim)
+    # joint 3 (the elbow) in closed form (spec §1: φ2 from the upward vertical): at the end of
+    # link 2, atop the column of height l1
+    l1, l2 = arm.lengths[0], arm.lengths[1]
+    elbow = np.stack([l2 * np.sin(q[:, 1]) * np.cos(q[:, 0]), l2 * np.sin(q[:, 1]) * np.sin(q[:, 0]),
+                      l1 + l2 * np.cos(q[:, 1])], axis=-1)
+    for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz"), strict=True):
+        assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_title()) == (f"{plane[0]} [m]", f"{plane[1]} [m]",
+                                                                      f"plane {plane}")
+        for label, path in (("end effector, planned", rep.ee_plan), ("end effector, simulated", rep.ee_sim)):
+            x, y = _xy(_line(ax, label))
+            np.testing.assert_array_equal(x, np.asarray(path)[:, a])
+            np.testing.assert_array_equal(y, np.asarray(path)[:, b])
+        x, y = _xy(_line(ax, "joint 3, simulated"))
+        np.testing.assert_allclose(np.stack([x, y], axis=-1), elbow[:, [a, b]], rtol=0, atol=1e-12)  # round-off
+
+
+def test_the_convergence_figure_plots_the_gap_and_the_spread(inputs):
+    sc, rep, _ = inputs
+    history = _history(0.0, 0.0)
+    gap_ax, spread_ax = figures(sc, rep, history)["convergence"].axes
+    it, gap = _xy(_line(gap_ax, "best is feasible"))
+    best = np.array([h.best_f for h in history])
+    np.testing.assert_array_equal(it, np.arange(1, 9))
+    expected = best - best.min()
+    np.testing.assert_array_equal(gap, np.where(expected > 0, expected, np.nan))  # the curve ends at f_best
+    (spread,) = [ln for ln in spread_ax.get_lines()]
+    np.testing.assert_array_equal(_xy(spread)[1], [h.spread for h in history])
+    assert (gap_ax.get_ylabel(), spread_ax.get_xlabel()) == ("f − f_best [N²·m²·s]", "iteration")
+
+
+def test_the_front_figure_plots_the_front_its_verdicts_and_slopes():
+    front, slopes = _front((6100.0, 4.6, True), (5000.0, 5.2, False), (4700.0, 6.0, True))
+    rows = [_cap(4.3), _cap(4.4, SimpleNamespace(f=9000.0, cycle_time=4.4, feasible=False)),
+            _cap(6.5, SimpleNamespace(f=4700.0, cycle_time=6.0, feasible=True))]
+    top, bottom = front_figure(SimpleNamespace(name="stub"), front, rows, slopes, 4.2).axes
+    assert (top.get_ylabel(), bottom.get_ylabel(), bottom.get_xlabel()) == (
+        "cost f [N²·m²·s]", "df/dt_k [N²·m²]", "cycle time t_k [s]")
+    t, f = _xy(_line(top, "front: cheapest known cycle with t_k <= x"))
+    np.testing.assert_array_equal(t, [4.6, 5.2, 6.0, 6.5])  # on to the largest cap
+    np.testing.assert_array_equal(f, [6100.0, 5000.0, 4700.0, 4700.0])
+    marks = {c.get_label(): c.get_offsets().tolist() for c in top.collections if c.get_label().startswith("front")}
+    assert marks == {"front point: validation passed": [[4.6, 6100.0], [6.0, 4700.0]],
+                     "front point: validation FAILED": [[5.2, 5000.0]]}
+    heights = [bar.get_height() for bar in bottom.patches]
+    np.testing.assert_allclose(heights, [(5000.0 - 6100.0) / 0.6, (4700.0 - 5000.0) / 0.8], rtol=1e-12)

@@ -43,7 +43,7 @@ from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.swarm import IterLog
 from workcycle.sim.recording.palette import BLUE, GREEN, ORANGE, PURPLE, RED, hex_color, joint_color
 
-__all__ = ["write_plots", "write_front_plot", "FILES", "require_matplotlib"]
+__all__ = ["FILES", "figures", "front_figure", "require_matplotlib", "write_front_plot", "write_plots"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -291,16 +291,22 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     require_matplotlib()  # fail early, before anything is drawn
     if not folder.is_dir():
         raise FileNotFoundError(f"plots: no such folder {str(folder)!r}")
-    title = f"scenario {scenario.name!r}, t_k = {replay.cycle_time:.3f} s"
-    figures = {"fig6": lambda: _fig6(replay, title), "fig7": lambda: _fig7(replay, title),
-               "fig8": lambda: _fig8(scenario, replay, title)}
-    if len(history):
-        figures["convergence"] = lambda: _convergence(list(history), f"scenario {scenario.name!r}")
     out = []
-    for key, draw in figures.items():
+    for key, fig in figures(scenario, replay, history).items():
         path = folder / FILES[key]
-        draw().savefig(path, dpi=_DPI)
+        fig.savefig(path, dpi=_DPI)
         out.append(path)
+    return out
+
+
+def figures(scenario: Scenario, replay, history: Sequence[IterLog]) -> dict:
+    """The figures :func:`write_plots` writes, as matplotlib Figures keyed as :data:`FILES`
+    (``convergence`` only with a history); the arguments are write_plots'."""
+    require_matplotlib()
+    title = f"scenario {scenario.name!r}, t_k = {replay.cycle_time:.3f} s"
+    out = {"fig6": _fig6(replay, title), "fig7": _fig7(replay, title), "fig8": _fig8(scenario, replay, title)}
+    if len(history):
+        out["convergence"] = _convergence(list(history), f"scenario {scenario.name!r}")
     return out
 
 
@@ -325,6 +331,13 @@ def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes
       InputError: matplotlib is not installed (:func:`require_matplotlib`).
     """
     path = Path(path)
+    front_figure(sc, front, rows, slopes, t_fast).savefig(path, dpi=_DPI)
+    return path
+
+
+def front_figure(sc: Scenario, front: Sequence, rows: Sequence, slopes: Sequence[dict], t_fast: float):
+    """The matplotlib Figure :func:`write_front_plot` writes (same arguments, without the path)."""
+    require_matplotlib()
     fig = _figure(8, 7)
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.08, hspace=0.3)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1.3])
@@ -375,5 +388,4 @@ def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes
     bottom.set_ylabel("df/dt_k [N²·m²]")
     bottom.set_xlabel("cycle time t_k [s]")
     bottom.grid(alpha=0.3)
-    fig.savefig(path, dpi=_DPI)
-    return path
+    return fig
