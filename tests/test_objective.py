@@ -1,6 +1,7 @@
 """The batched objective against the paper, a NumPy reference and fine sampling."""
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -8,20 +9,26 @@ import pytest
 
 from workcycle.optimizer.arm.dynamics import inverse_dynamics
 from workcycle.optimizer.base.errors import InputError
-from workcycle.optimizer.config.paper import PAPER_F, PAPER_X
+from workcycle.optimizer.config.paper import PAPER_CYCLE_TIME, PAPER_F, PAPER_X
 from workcycle.optimizer.problem.objective import CONSTRAINTS, REFINE_MARGIN, TORQUE_ROUNDOFF
 from workcycle.optimizer.scenario.loader import load
 from workcycle.optimizer.search.paper_swarm import paper_h
 from workcycle.optimizer.search.paper_swarm import paper_penalty as penalty
 
-PAPER_F_REL = 2e-3  # issue: within 0.2 %
-_TK_TOL = 1e-3  # s
-_PEAK_TOL = 0.02  # N·m, spec: "about (5.46, 50.01, 30.02)"
+# Half the last printed digit of: x* (3 decimals) [rad/s, s], the paper's f (2 decimals)
+# [N²·m²·s] and t_k (2 decimals) [s], the spec's measured t_k (3 decimals) [s] and peaks
+# (2 decimals) [N·m].
+_X_PRINTED, _F_PRINTED, _TK_PRINTED, _SPEC_TK_PRINTED, _PEAK_PRINTED = 5e-4, 5e-3, 5e-3, 5e-4, 5e-3
+_PHASES = 50  # grid phases tried for the sampled peaks (every 0.1 ms of the 5 ms step)
+# A peak sampled every _FINE_DT misses the continuous one by at most max|dM/dt|·_FINE_DT: the
+# torque has corners where the jerk jumps, |dM/dt| < 400 N·m/s at x* (joint 2's, 317 N·m/s).
+_FINE_MISS = 400 * 2e-5  # N·m
 _KERNEL_REL = 1e-11  # compiled vs NumPy: same formulas, different operation order
 _FINE_DT = 2e-5  # s, reference sampling for continuous peaks
 _FINE_GAP = 1e-5  # N·m: |M̈|·(fine dt)²/8 with |M̈| < 1e5 N·m/s²
 _ROUNDOFF = 1e-9  # N·m
 _SIMPSON_KINKS = 0.01  # N²·m²·s: O(h²) error at the jerk kinks of the profile
+_EXACT_F_PIN = 4767.1  # N²·m²·s, regression pin (test_simpson_integral_is_the_exact_integral)
 
 X_PAPER = PAPER_X
 
@@ -54,16 +61,53 @@ def _reference(problem, x, dt):
     return p, np.max(np.abs(tau), axis=0), t, tau
 
 
+def _rounding_box(x, half):
+    """(64, 6) the vertices of the box of x's that print as x (each component ± half)."""
+    return np.array([x + half * np.array(s) for s in itertools.product((-1.0, 1.0), repeat=len(x))])
+
+
 def test_paper_optimum_reproduces_eq18(problem):
+    """f and t_k against the paper's eq. (18), within an error budget computed here.
+
+    The paper prints x* to 3 decimals: any x within ±0.0005 of it is its optimum as well, and
+    over that box f and t_k move by up to their spread at its vertices (f and t_k are smooth in
+    x there). The paper integrates with a fixed step (spec §4) by a rule it does not state: the
+    budget adds the spread between the left-rectangle rule and Simpson's on the dt grid (NumPy
+    reference, not the kernel). Printed values add half their last digit.
+    """
     ev = problem.evaluate(X_PAPER, refine="all")
-    assert ev.f[0] == pytest.approx(PAPER_F, rel=PAPER_F_REL)
-    assert ev.cycle_time[0] == pytest.approx(7.977, abs=_TK_TOL)
-    np.testing.assert_allclose(ev.peak_torque[0], [5.46, 50.01, 30.02], atol=_PEAK_TOL)
-    np.testing.assert_allclose(ev.sampled_peak[0], [5.46, 50.01, 30.02], atol=_PEAK_TOL)
+    box = problem.evaluate(_rounding_box(X_PAPER, _X_PRINTED), refine="all")
+    p_simpson, _, t, tau = _reference(problem, X_PAPER, problem.dt)
+    p_left = (tau[:-1] ** 2).sum(axis=0) * (t[1] - t[0])
+    f_budget = (np.max(np.abs(box.f - ev.f[0])) + abs((p_simpson - p_left) @ problem.weights)
+                + _F_PRINTED)
+    assert abs(ev.f[0] - PAPER_F) <= f_budget
+    tk_budget = np.max(np.abs(box.cycle_time - ev.cycle_time[0])) + _TK_PRINTED
+    assert abs(ev.cycle_time[0] - PAPER_CYCLE_TIME) <= tk_budget
+    assert ev.cycle_time[0] == pytest.approx(7.977, abs=_SPEC_TK_PRINTED)  # spec §7's measured 7.977 s
     assert not ev.feasible[0]
     assert set(ev.violations(0)) == {"|M2| <= M_max", "|M3| <= M_max"}
     assert 0 < ev.violations(0)["|M2| <= M_max"] < 0.02
     assert 0 < ev.violations(0)["|M3| <= M_max"] < 0.05
+
+
+def test_sampled_peaks_at_the_paper_optimum_are_the_specs(problem):
+    """Spec §7: "the sampled peak |M| is about (5.46, 50.01, 30.02) N·m", sampled on the 5 ms
+    grid of a phase it does not give. The budget: between the smallest and the largest peak
+    sampled over grid phases (NumPy reference), ± half the printed last digit. The kernel's
+    refined peak is the continuous maximum (a fine sampling's, within what that misses)."""
+    ev = problem.evaluate(X_PAPER, refine="all")
+    tk = ev.cycle_time[0]
+    peaks = []
+    for phase in np.linspace(0.0, problem.dt, _PHASES, endpoint=False):
+        t = np.arange(phase, tk, problem.dt)
+        peaks.append(np.max(np.abs(inverse_dynamics(*problem.trajectory(X_PAPER, t), problem.arm)), axis=0))
+    lo, hi = np.min(peaks, axis=0), np.max(peaks, axis=0)
+    spec = np.array([5.46, 50.01, 30.02])
+    assert np.all((lo - _PEAK_PRINTED <= spec) & (spec <= hi + _PEAK_PRINTED)), (lo, hi)
+    t = np.arange(0.0, tk, _FINE_DT)
+    fine = np.max(np.abs(inverse_dynamics(*problem.trajectory(X_PAPER, t), problem.arm)), axis=0)
+    assert np.all((fine - _ROUNDOFF <= ev.peak_torque[0]) & (ev.peak_torque[0] <= fine + _FINE_MISS))
 
 
 def test_simpson_integral_is_the_exact_integral(problem):
@@ -73,7 +117,9 @@ def test_simpson_integral_is_the_exact_integral(problem):
     # joint 1's small torque has kinks where Simpson's rule is only second order
     np.testing.assert_allclose(p_dt, p_fine, atol=_SIMPSON_KINKS)
     assert p_dt @ problem.weights == pytest.approx(p_fine @ problem.weights, rel=1e-6)
-    assert p_fine @ problem.weights == pytest.approx(4767.1, abs=0.05)  # spec: exact integral
+    # a regression pin, not an independent reference: this model's exact integral as spec §7
+    # records it ("measured independently with this model"), to its one printed decimal
+    assert p_fine @ problem.weights == pytest.approx(_EXACT_F_PIN, abs=0.05)
 
 
 def test_kernel_equals_numpy_reference(problem):
