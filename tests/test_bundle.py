@@ -7,12 +7,12 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from conftest import reference_verdict
 
 from workcycle.optimizer.base.files import mjcf_files
 from workcycle.sim.jobs.commands import load_scenario
 from workcycle.sim.outputs.bundle import write_scenario
 from workcycle.sim.plant.mjcf import ARM_XML
-from workcycle.sim.validate.checks import validate
 
 # A payload sphere of 0.5 m radius reaches the floor at A (the end effector is 0.4 m high):
 # geometry the arm's numbers do not show, which only the MJCF's replay sees.
@@ -68,9 +68,11 @@ def test_a_result_from_another_scenario_needs_force(tmp_path, cli):
     assert (code, stdout) == (2, "")
     assert stderr.startswith("workcycle: error: --result: was made for another scenario (fingerprint ")
     assert stderr.endswith("; --force replays it anyway\n")
-    code, _, _ = cli("validate", other, "--result", result, "--force")
-    verdict = validate(load_scenario(other), json.loads(result.read_text())["x"])
-    assert code == (0 if verdict.passed else 1)  # replayed on the heavier plant, judged as it is
+    code, stdout, _ = cli("validate", other, "--result", result, "--force", "--json")
+    # The optimum of 2 kg holds joints on their limits: 10 % more payload takes them over, as
+    # the analytic model, judged apart from MuJoCo's replay, says. The replay must fail there.
+    assert not reference_verdict(load_scenario(other).problem, json.loads(result.read_text())["x"])
+    assert code == 1 and json.loads(stdout)["first_failure"] == "required torque"
     assert cli("validate", "--result", result)[0] == 0  # its own scenario: no --force needed
 
 

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import reference_verdict
 
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
@@ -305,7 +306,8 @@ def test_the_paper_search_at_its_bounds_stays_finite(cli, here):
                                                    "step_time")), encoding="utf-8")
     code, out, err = cli("optimize", "s.toml", "--json")
     doc = json.loads(out, parse_constant=lambda c: pytest.fail(c))
-    assert code == (0 if doc["feasible"] else 1), err  # the exit status is the verdict
+    verdict = reference_verdict(loads((here / "s.toml").read_text(encoding="utf-8")).problem, doc["x"])
+    assert code == (0 if verdict else 1), err  # the exit status is the verdict, judged apart from the kernel
     assert all(math.isfinite(v) for v in doc["x"])
 
 

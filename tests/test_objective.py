@@ -286,3 +286,16 @@ def test_kernel_cache_entries_follow_the_sources_they_inline():
         cells = [c.cell_contents for c in d.py_func.__closure__ or ()]
         inlines_nothing = d.py_func.__name__ == "_simpson_of_squares"  # arithmetic on its array only
         assert inlines_nothing or digest in cells, d.py_func.__name__
+
+
+def test_the_reference_verdict_tells_feasible_from_not(problem):
+    """conftest.reference_verdict, which other tests take their expected exit status from: a
+    feasible cycle near the optimum, the paper's x* (over joints 2 and 3's limits by a hair),
+    a joint too fast, a start too late."""
+    from conftest import reference_verdict
+
+    feasible = np.array([0.2146, 0.19316, 0.6090, 0.0, 0.0, 0.0])
+    assert reference_verdict(problem, feasible) and problem.evaluate(feasible).feasible[0]
+    assert not reference_verdict(problem, X_PAPER)
+    assert not reference_verdict(problem, [1.2, 0.5, 0.5, 0.0, 0.0, 0.0])  # v1 > 1.15 rad/s
+    assert not reference_verdict(problem, [0.5, 0.5, 0.5, 9.0, 0.0, 0.0])  # t1 beyond t_max,1

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import reference_verdict
 
 from workcycle.optimizer.config.paper import PAPER_CYCLE_TIME, PAPER_F
 from workcycle.optimizer.scenario.loader import load
@@ -82,7 +83,7 @@ def test_optimize_cli_text_and_bad_options(cli, paper_scenario):
     res = optimize(paper_scenario.problem, np.random.default_rng(0), "paper", particles=20, iterations=5,
                    search=paper_scenario.search)
     ev = paper_scenario.problem.evaluate(res.x, refine="all")
-    feasible = bool(ev.feasible[0])
+    feasible = reference_verdict(paper_scenario.problem, res.x)  # judged apart from the kernel
     assert code == (0 if feasible else 1)  # the exit status is the analytic verdict
     assert "algorithm paper, seed 0: 100 evaluations" in stdout
     assert ("verdict: feasible" in stdout) == feasible
