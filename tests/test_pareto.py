@@ -215,19 +215,18 @@ def _fake_search(x_of):
     return search
 
 
-@pytest.mark.parametrize("where", ["recording", "front.json"])
-def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, where):
+@pytest.mark.parametrize("where, error", [("recording", KeyboardInterrupt), ("front.json", OSError)])
+def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, where, error):
     sc, *_, doc = lowg
     monkeypatch.setattr(pareto, "_search", _fake_search(doc["front"][0]["x"]))
-    def boom(*a, **k):
-        raise KeyboardInterrupt if where == "recording" else OSError("disk full")
 
-    if where == "recording":
-        monkeypatch.setattr(pareto_job, "write_front_recording", boom)
-    else:
-        monkeypatch.setattr(pareto_job, "versions", boom)
-    with pytest.raises((KeyboardInterrupt, OSError)):
+    def boom(*a, **k):
+        raise error("disk full") if error is OSError else error
+
+    monkeypatch.setattr(pareto_job, "write_front_recording" if where == "recording" else "versions", boom)
+    with pytest.raises(error) as e:  # the failure itself, not another raised on the way out
         pareto_job.run(sc, 1, tmp_path, points=2)
+    assert type(e.value) is error
     assert list(tmp_path.iterdir()) == []
 
 

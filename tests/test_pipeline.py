@@ -46,20 +46,18 @@ def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
     assert f"paper (published): f = {PAPER_F:.2f}" in stdout
 
 
-@pytest.mark.parametrize("where", ["recording", "result"])
-def test_a_failure_while_writing_leaves_no_folder(tmp_path, monkeypatch, where):
+@pytest.mark.parametrize("where, error", [("recording", KeyboardInterrupt), ("result", OSError)])
+def test_a_failure_while_writing_leaves_no_folder(tmp_path, monkeypatch, where, error):
     sc = load()
-    if where == "recording":
-        def boom(*a, **k):
-            raise KeyboardInterrupt
-        monkeypatch.setattr(pipeline, "write_recording", boom)
-    else:
-        def boom(*a, **k):
-            raise OSError("disk full")
-        monkeypatch.setattr(pipeline, "versions", boom)
+
+    def boom(*a, **k):
+        raise error("disk full") if error is OSError else error
+
+    monkeypatch.setattr(pipeline, "write_recording" if where == "recording" else "versions", boom)
     monkeypatch.setattr(pipeline, "TOP_K", 1)
-    with pytest.raises((KeyboardInterrupt, OSError)):
+    with pytest.raises(error) as e:  # the failure itself, not another raised on the way out
         pipeline.run(sc, 5, tmp_path)
+    assert type(e.value) is error
     assert list(tmp_path.iterdir()) == []
 
 

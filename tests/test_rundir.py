@@ -50,12 +50,16 @@ def test_an_unusable_parent_is_bad_input_named_out(tmp_path):
         with RunFolder(blocker / "runs", STEM):
             pass
     assert e.value.field == "out" and "cannot create" in e.value.reason
-    if os.geteuid() != 0:  # root may write anywhere
-        ro = tmp_path / "ro"
-        ro.mkdir(mode=0o500)
-        with pytest.raises(InputError, match="is not writable"):
-            with RunFolder(ro, STEM):
-                pass
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")
+def test_a_read_only_parent_is_bad_input_named_out(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir(mode=0o500)
+    with pytest.raises(InputError, match="is not writable") as e:
+        with RunFolder(ro, STEM):
+            pass
+    assert e.value.field == "out"
 
 
 def test_run_stem_names_the_run():

@@ -63,17 +63,30 @@ def test_loader_never_raises_anything_else(keys, data):
         assert loads(to_toml(sc.resolved)).resolved == sc.resolved
 
 
+def _toml_string(text: str) -> str:
+    """text as a TOML basic string: quotes, backslashes and control characters escaped, every
+    other character as itself (TOML's escapes hold no surrogate half, which JSON's would use)."""
+    return '"' + "".join(f"\\u{ord(c):04x}" if c in '"\\' or ord(c) < 0x20 or ord(c) == 0x7F else c
+                         for c in text) + '"'
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.text(max_size=64), st.text(max_size=200))
 def test_any_name_and_description_survive_the_resolved_copy(name, description):
     """The resolved scenario.toml of a run reloads whatever text the names hold."""
-    import json as _json
+    import unicodedata
 
-    text = f"name = {_json.dumps(name)}\ndescription = {_json.dumps(description)}\n"
+    text = f"name = {_toml_string(name)}\ndescription = {_toml_string(description)}\n"
+    # the README's rules, restated: a name is at most 64 printable characters; a description
+    # holds no control character but tabs and line breaks
+    why = {"name": len(name) > 64 or any(unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") for c in name),
+           "description": any(unicodedata.category(c) == "Cc" and c not in "\t\n\r" for c in description)}
     try:
         sc = loads(text)
-    except ScenarioError:  # e.g. a lone surrogate, which TOML cannot hold
+    except ScenarioError as e:  # refused only for a reason the rules give, and named by it
+        assert why.get(e.field), (e.field, str(e))
         return
+    assert not any(why.values()), why  # nothing the rules refuse is accepted
     again = loads(to_toml(sc.resolved))
     assert (again.name, again.description) == (name, description)
 
