@@ -187,3 +187,77 @@ def test_choose_robust_takes_the_cheapest_candidate_every_plant_passes():
     chosen, rb = choose_robust(loads("[uncertainty]\npayload = 0.05\nplants = 0\n"), [failed, tight], seed=0)
     assert chosen is None and (rb.passed, rb.plants) == (1, 2)  # the report of the cheapest tried
     assert rb.first_failures == {"required torque": 1}
+
+
+# -- the command line's options no other test runs ------------------------------------------------
+X_FEASIBLE = "0.2146,0.19316,0.6090,0,0,0"
+
+
+def test_scenarios_lists_the_shipped_files(cli):
+    import json
+    import tomllib
+
+    from workcycle.optimizer.scenario.loader import ASSETS
+
+    shipped = sorted(ASSETS.glob("*.toml"))  # the package data, listed here by the file system
+    code, out, err = cli("scenarios", "--json")
+    assert (code, err) == (0, "")
+    rows = json.loads(out)
+    assert [r["name"] for r in rows] == [p.stem for p in shipped]
+    assert [r["description"] for r in rows] == [tomllib.loads(p.read_text(encoding="utf-8")).get("description", "")
+                                                for p in shipped]
+    code, out, _ = cli("scenarios")
+    assert code == 0 and [line.split()[0] for line in out.splitlines()[:-1]] == [p.stem for p in shipped]
+
+
+def test_validate_open_loop_feeds_forward_only(cli):
+    import json
+
+    closed = json.loads(cli("validate", "--x", X_FEASIBLE, "--json")[1])
+    code, out, _ = cli("validate", "--x", X_FEASIBLE, "--open-loop", "--json")
+    opened = json.loads(out)
+    assert code == 1 and opened["open_loop"] is True and closed["open_loop"] is False
+    # without feedback the clamped arm drifts off the plan by far more than the PD loop allows
+    assert max(opened["max_tracking_error"]) > 100 * max(closed["max_tracking_error"])
+    assert opened["first_failure"] is not None and closed["passed"] is True
+
+
+def test_regress_at_a_given_x(cli):
+    import json
+
+    code, out, err = cli("regress", "--x", X_FEASIBLE, "--samples", "10", "--json")
+    doc = json.loads(out)
+    assert (code, err) == (0, "") and doc["passed"] is True
+    assert doc["x"] == [0.2146, 0.19316, 0.609, 0.0, 0.0, 0.0] and doc["samples"] == 10
+    assert doc["max_abs_error"] < 1e-9  # mj_inverse against the closed form: round-off
+
+
+@pytest.mark.slow
+def test_run_with_plots_writes_and_verifies_the_figures(tmp_path, cli):
+    import json
+    from pathlib import Path
+
+    from workcycle.sim.outputs.plots import FILES
+    from workcycle.sim.outputs.rundir import verify_folder
+
+    (tmp_path / "s.toml").write_text("[search]\nmax_evaluations = 300\n", encoding="utf-8")
+    code, out, err = cli("run", tmp_path / "s.toml", "--out", tmp_path / "runs", "--plots", "--json")
+    folder = Path(json.loads(out)["folder"])
+    assert code in (0, 1) and "Traceback" not in err
+    assert {p.name for p in folder.iterdir()} >= set(FILES.values()) | {"result.json", "recording.rrd"}
+    verify_folder(folder)  # every PNG reads back whole
+
+
+@pytest.mark.slow
+def test_the_installed_console_script_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("workcycle")
+    assert script.is_file(), "pip install -e . installs the workcycle command next to the interpreter"
+    p = subprocess.run([str(script), "scenarios"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert (p.returncode, p.stderr) == (0, "")
+    assert p.stdout.splitlines()[0].startswith("cycloidal")
+    p = subprocess.run([str(script), "evaluate", "--x", "nan,1,1,0,0,0"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and p.stdout == "" and p.stderr.count("\n") == 1
