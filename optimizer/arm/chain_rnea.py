@@ -78,7 +78,10 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 REDUCED = 1e5
 
 
-@numba.njit(cache=True)  # no fastmath: reassociation would cancel the reduction's and k_cos's error terms
+# No fastmath: reassociation would cancel the reduction's and k_cos's error terms.
+# Said explicitly: numba compiles a callee whose fastmath is unset with its caller's, and caches
+# that build under the callee's name.
+@numba.njit(cache=True, fastmath=False)
 def trig_block(w, n, b):
     """The SIN and COS rows of every joint from its Q row, at samples k < b."""
     for j in range(n):

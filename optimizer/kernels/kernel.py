@@ -129,7 +129,10 @@ def fill_joint(model, m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
             qdd[i] = 0.0
 
 
-@numba.njit(cache=True)  # no fastmath: the order of the sum must not depend on alignment
+# No fastmath: the order of the sum must not depend on alignment.
+# Said explicitly: numba compiles a callee whose fastmath is unset with its caller's, and caches
+# that build under the callee's name.
+@numba.njit(cache=True, fastmath=False)
 def _simpson_of_squares(a, h):
     """Composite Simpson's rule of a² over equal intervals h, len(a) odd.
 
