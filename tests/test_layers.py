@@ -106,3 +106,11 @@ def test_the_readme_draws_every_folder_with_its_modules():
             words = set(re.findall(r"\w+", entries[f"{folder.name}/"]))
             missing = [m.stem for m in folder.glob("*.py") if m.stem != "__init__" and m.stem not in words]
             assert not missing, f"the README's line for {pkg}/{folder.name}/ lacks {missing}"
+
+
+def test_the_wheel_lists_every_folder():
+    """[tool.setuptools] packages names each folder, so that the wheel ships all of them."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    folders = {"workcycle." + p.parent.relative_to(ROOT).as_posix().replace("/", ".")
+               for pkg in PACKAGES for p in (ROOT / pkg).rglob("__init__.py")}
+    assert set(config["tool"]["setuptools"]["packages"]) == folders | {"workcycle.assets"}
