@@ -20,8 +20,11 @@ import mujoco
 import numba
 import numpy as np
 
-from workcycle.optimizer.arm.chain import kernel_arrays
-from workcycle.optimizer.kernels import chain_kernel, kernel
+from workcycle.optimizer.arm.backend import kernel_plant
+from workcycle.optimizer.arm.params import dynamics_coefficients
+from workcycle.optimizer.arm.uncertainty import Uncertainty
+from workcycle.optimizer.kernels import chain as chain_kernel
+from workcycle.optimizer.kernels import closed_form
 from workcycle.optimizer.motion.profile import SCURVE
 from workcycle.optimizer.problem.objective import REFINE_MARGIN
 from workcycle.optimizer.scenario.loader import ASSETS, load
@@ -46,15 +49,17 @@ def paper_case(rng):
     x = np.ascontiguousarray(lo + (hi - lo) * rng.random((P, 6)))
     ta, tz = (np.ascontiguousarray(a) for a in pr.shape_of(x))
     out = [np.empty((P, 3)) for _ in range(4)]
-    args = (x, pr.q_start, pr.path, ta, tz, pr.models, pr.coefficients, float(pr.dt), float(pr.horizon),
-            (1 - REFINE_MARGIN) * pr.effective_torque_limit, *out, np.zeros((0, 8)), np.zeros((3, 0)))
-    end = np.array([kernel.cycle_end(x[i], pr.path, ta[i], tz[i], pr.models) for i in range(P)])
-    return (lambda: kernel.evaluate_swarm(*args)), _samples(end, pr.dt, pr.horizon)
+    plant = (dynamics_coefficients(pr.arm), np.zeros((0, 8)), np.zeros((3, 0)))
+    args = (x, pr.q_start, pr.path, ta, tz, pr.models, plant, float(pr.dt), float(pr.horizon),
+            (1 - REFINE_MARGIN) * pr.effective_torque_limit, *out)
+    end = np.array([closed_form.cycle_end(x[i], pr.path, ta[i], tz[i], pr.models) for i in range(P)])
+    return (lambda: closed_form.evaluate_swarm(*args)), _samples(end, pr.dt, pr.horizon)
 
 
 def ur5e_case(rng):
     model = mujoco.MjModel.from_xml_path(str(ASSETS / "ur5e.xml"))
-    arrays = kernel_arrays(chain_from_model(model, "ee").replace(payload=UR5E_PAYLOAD))
+    arm = chain_from_model(model, "ee").replace(payload=UR5E_PAYLOAD)
+    arrays = kernel_plant(arm, Uncertainty.none(arm.n), ())
     n = 6
     s = UR5E_END - UR5E_START
     x = np.ascontiguousarray(np.concatenate([rng.uniform(0.5, np.pi, (P, n)), rng.uniform(0.0, 2.0, (P, n))], axis=1))

@@ -1,4 +1,4 @@
-"""The chain kernel (optimizer/kernels/chain_kernel.py) against the 3R kernel on the paper's arm, and
+"""The chain kernel (optimizer/kernels/chain.py) against the 3R kernel (closed_form.py) on the paper's arm, and
 against chain.inverse_dynamics along the planned trajectory on the UR5e."""
 
 from __future__ import annotations
@@ -14,7 +14,11 @@ import numpy as np
 import pytest
 
 from workcycle.optimizer.arm import chain, chain_rnea
-from workcycle.optimizer.kernels import chain_kernel, kernel
+from workcycle.optimizer.arm.backend import kernel_plant
+from workcycle.optimizer.arm.params import dynamics_coefficients
+from workcycle.optimizer.arm.uncertainty import Uncertainty
+from workcycle.optimizer.kernels import chain as chain_kernel
+from workcycle.optimizer.kernels import closed_form, skeleton
 from workcycle.optimizer.motion import profile
 from workcycle.optimizer.motion.profile import CYCLOIDAL, QUINTIC, SCURVE, TRAPEZOID
 from workcycle.optimizer.scenario.loader import ASSETS, load
@@ -75,12 +79,18 @@ def ur5e():
     return chain_from_model(model, "ee").replace(payload=3.0)
 
 
+def _plant(arm):
+    """The chain kernel's plant of an arm, without a box."""
+    return kernel_plant(arm, Uncertainty.none(arm.n), ())
+
+
 def _paper_both(pr, arm, x, refine_from):
     ta, tz = (np.ascontiguousarray(a) for a in pr.shape_of(x))
     out3, outc = _outputs(len(x), 3), _outputs(len(x), 3)
-    kernel.evaluate_swarm(x, pr.q_start, pr.path, ta, tz, pr.models, pr.coefficients, pr.dt, pr.horizon,
-                          refine_from, *out3, np.zeros((0, 8)), np.zeros((3, 0)))
-    chain_kernel.evaluate_swarm(x, pr.q_start, pr.path, ta, tz, pr.models, chain.kernel_arrays(arm), pr.dt,
+    closed_form.evaluate_swarm(x, pr.q_start, pr.path, ta, tz, pr.models,
+                               (dynamics_coefficients(pr.arm), np.zeros((0, 8)), np.zeros((3, 0))), pr.dt, pr.horizon,
+                               refine_from, *out3)
+    chain_kernel.evaluate_swarm(x, pr.q_start, pr.path, ta, tz, pr.models, _plant(arm), pr.dt,
                                 pr.horizon, refine_from, *outc)
     return out3, outc
 
@@ -109,7 +119,7 @@ def test_cycle_end_matches_the_3r_kernel(paper):
     x[0, 1] = 0.0  # a joint that must move never starts
     ta, tz = pr.shape_of(x)
     for i in range(len(x)):
-        expected = kernel.cycle_end(x[i], pr.path, ta[i], tz[i], pr.models)
+        expected = closed_form.cycle_end(x[i], pr.path, ta[i], tz[i], pr.models)
         assert chain_kernel.cycle_end(x[i], pr.path, ta[i], tz[i], pr.models) == expected
     assert math.isinf(chain_kernel.cycle_end(x[0], pr.path, ta[0], tz[0], pr.models))
 
@@ -127,7 +137,7 @@ def _ur5e_swarm(rng, p, models):
 def _ur5e_evaluate(arm, x, ta, tz, models, refine_from, horizon=8.0, dt=0.005):
     models = _read_only(models)
     out = _outputs(len(x), 6)
-    chain_kernel.evaluate_swarm(x, UR5E_START, UR5E_END - UR5E_START, ta, tz, models, chain.kernel_arrays(arm),
+    chain_kernel.evaluate_swarm(x, UR5E_START, UR5E_END - UR5E_START, ta, tz, models, _plant(arm),
                                 dt, horizon, refine_from, *out)
     return out
 
@@ -211,13 +221,12 @@ def test_joints_that_do_not_move(ur5e):
 
 
 def test_cache_entries_follow_the_sources_they_inline():
-    """As kernel.py's: every entry point holds the digest of the files it inlines in its closure."""
+    """As closed_form's: every entry point holds the digest of the files it inlines in its closure."""
     digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes()
-                                     for m in (profile, kernel, chain_rnea))).hexdigest()
+                                     for m in (profile, skeleton, chain_rnea, chain_kernel))).hexdigest()
     assert chain_kernel.SOURCES_DIGEST == digest
-    entry_points = [d for d in vars(chain_kernel).values()
-                    if isinstance(d, numba.core.registry.CPUDispatcher)
-                    and d.py_func.__module__ == chain_kernel.__name__]
+    entry_points = chain_kernel.ENTRY_POINTS
     assert chain_kernel.evaluate_swarm in entry_points and chain_kernel.cycle_end in entry_points
+    assert all(isinstance(d, numba.core.registry.CPUDispatcher) for d in entry_points)
     for d in entry_points:
         assert digest in [c.cell_contents for c in d.py_func.__closure__ or ()], d.py_func.__name__

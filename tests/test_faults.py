@@ -211,20 +211,36 @@ def test_os_error_text_names_errno(tmp_path, monkeypatch, cli):
 
 # -- the compiled kernel ----------------------------------------------------------------------
 _EVALUATE = """
+import sys
 import numpy as np
-from workcycle.optimizer.scenario.loader import load
-pr = load().problem
-rng = np.random.default_rng(1)
-xs = np.column_stack([rng.uniform(0.2, 1.2, (20, 3)), rng.uniform(-0.5, 6, (20, 3))])
-ev = pr.evaluate(xs, refine="all")
-print(np.concatenate([ev.f, ev.P.ravel(), ev.peak_torque.ravel(), ev.sampled_peak.ravel()]).tobytes().hex())
+if sys.argv[1] == "cli":  # compile after what the command line loads
+    import workcycle.sim.app.cli  # noqa: F401
+from workcycle.optimizer.scenario.loader import ASSETS, load
+from workcycle.sim.plant.robot import READER
+out = []
+for name in ("paper", "ur5e_robust", "ur5e"):
+    pr = load(ASSETS / f"{name}.toml", reader=READER).problem
+    lo, hi = pr.bounds()
+    xs = lo + (hi - lo) * np.random.default_rng(1).random((24, pr.dim))
+    for batch in (xs, xs[:1]):  # a batch of one is another signature (read-only shapes)
+        ev = pr.evaluate(batch, refine="all")
+        out.append(np.concatenate([ev.f, ev.P.ravel(), ev.peak_torque.ravel(), ev.sampled_peak.ravel()]))
+print(np.concatenate(out).tobytes().hex())
 """
 
 
 @pytest.mark.slow
-def test_a_kernel_just_compiled_and_one_from_the_cache_give_the_same_bits(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    cold, warm = (subprocess.run([sys.executable, "-c", _EVALUATE], capture_output=True, text=True,
-                                 env=env, check=True).stdout for _ in range(2))
-    assert any((tmp_path / "cache").rglob("*.nbi")), "the first process did not fill the cache"
-    assert cold == warm
+def test_the_kernels_bits_depend_on_neither_the_compiling_process_nor_the_threads(tmp_path):
+    """The 3R and the chain kernels, nominal and robust: compiled by a bare process with two
+    threads, compiled after the command line's imports with one, and loaded from the cache with
+    one and with two, the same bits."""
+    def run(cache, threads, context="bare"):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / cache), NUMBA_NUM_THREADS=str(threads))
+        return subprocess.run([sys.executable, "-c", _EVALUATE, context], capture_output=True, text=True,
+                              env=env, check=True).stdout
+
+    cold = run("a", 2)
+    assert any((tmp_path / "a").rglob("*.nbi")), "the first process did not fill the cache"
+    assert run("b", 1, "cli") == cold
+    assert run("a", 1) == cold
+    assert run("a", 2) == cold

@@ -213,30 +213,27 @@ def test_bad_problem_names_the_field():
     assert e.value.field == "dt"
     with pytest.raises(InputError) as e:
         dataclasses.replace(pr, weights=[1.0, -1.0, 0.0])
-    assert (e.value.field, str(e.value)) == ("weights", "weights: values must be non-negative")
+    assert (e.value.field, str(e.value)) == ("weights", "weights: expected finite values >= 0, got (1, -1, 0)")
 
 
 def test_kernel_cache_entries_follow_the_sources_they_inline():
-    """Every cached kernel entry point holds the digest of profile.py and dynamics.py in its
-    closure, which numba hashes into the cache key: an edit there selects a new entry."""
+    """Every cached entry point of the 3R kernel holds the digest of the files it inlines (the
+    profile, the skeleton, the dynamics and its own) in its closure, which numba hashes into the
+    cache key: an edit there selects a new entry."""
     import hashlib
     from pathlib import Path
 
     import numba
 
     from workcycle.optimizer.arm import dynamics
-    from workcycle.optimizer.kernels import kernel
+    from workcycle.optimizer.kernels import closed_form, skeleton
     from workcycle.optimizer.motion import profile
 
-    digest = hashlib.sha256(Path(profile.__file__).read_bytes()
-                            + Path(dynamics.__file__).read_bytes()).hexdigest()
-    assert kernel.SOURCES_DIGEST == digest
-    entry_points = [d for d in vars(kernel).values()
-                    if isinstance(d, numba.core.registry.CPUDispatcher)
-                    and d.targetoptions.get("inline") != "always"
-                    and d.py_func.__module__ == kernel.__name__]
-    assert kernel.evaluate_swarm in entry_points and kernel.cycle_end in entry_points
+    digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes()
+                                     for m in (profile, skeleton, dynamics, closed_form))).hexdigest()
+    assert closed_form.SOURCES_DIGEST == digest
+    entry_points = closed_form.ENTRY_POINTS
+    assert closed_form.evaluate_swarm in entry_points and closed_form.cycle_end in entry_points
     for d in entry_points:
-        cells = [c.cell_contents for c in d.py_func.__closure__ or ()]
-        inlines_nothing = d.py_func.__name__ == "_simpson_of_squares"  # arithmetic on its array only
-        assert inlines_nothing or digest in cells, d.py_func.__name__
+        assert isinstance(d, numba.core.registry.CPUDispatcher)
+        assert digest in [c.cell_contents for c in d.py_func.__closure__ or ()], d.py_func.__name__

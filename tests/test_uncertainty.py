@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from workcycle.optimizer.arm import backend as arms
 from workcycle.optimizer.arm import dynamics
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
@@ -35,9 +36,12 @@ def _box(arm):
 
 
 def _worst(box, arm, q, qd, qdd):
+    """The closed form's worst case, from the 3R rows written out here."""
     rows = box.coefficient_rows(arm)
     tau = dynamics.inverse_dynamics(q, qd, qdd, arm)
-    return box.worst_torque(tau, qd, qdd, np.array([dynamics.inverse_dynamics(q, qd, qdd, r) for r in rows]))
+    worst = box.worst_torque(tau, qd, qdd, np.array([dynamics.inverse_dynamics(q, qd, qdd, r) for r in rows]))
+    np.testing.assert_array_equal(worst, arms.worst_case(box, arms.box_rows(box, arm), q, qd, qdd, arm))
+    return worst
 
 
 def test_the_closed_form_worst_case_is_the_largest_over_every_vertex(paper_scenario):
@@ -164,17 +168,8 @@ def test_the_run_picks_a_robust_candidate_and_prices_it(cli, tmp_path):
     assert {"/robust/j1/worst", "/robust/j3/limit", "/robust/plants"} <= entities
 
 
-def test_a_chain_with_a_box_is_refused():
-    text = (ASSETS / "ur5e.toml").read_text(encoding="utf-8") + "\n[uncertainty]\nfriction = 0.1\n"
-    from workcycle.sim.plant.robot import READER
-
-    with pytest.raises(InputError) as e:
-        loads(text, source=ASSETS / "ur5e.toml", reader=READER)
-    assert e.value.field == "uncertainty" and "3R arm in closed form" in e.value.reason
-
-
 def test_uncertainty_values_are_checked():
-    with pytest.raises(InputError, match="^mass_scale: values must be finite and in"):
+    with pytest.raises(InputError, match=r"^mass_scale: expected finite values in \[0, 1\], got \(2, 0, 0\)$"):
         Uncertainty(payload=0.0, mass_scale=[2.0, 0, 0], damping=np.zeros(3), friction=np.zeros(3),
                     armature=np.zeros(3))
     box = Uncertainty.none(3)

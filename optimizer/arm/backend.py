@@ -1,7 +1,15 @@
 """The arm of a problem, whichever model describes it: the paper's 3R arm in closed form
 (:class:`workcycle.optimizer.arm.params.ArmParams`) or a general serial chain
-(:class:`workcycle.optimizer.arm.chain.Chain`). Every function is batched over leading axes and
+(:class:`workcycle.optimizer.arm.chain.Chain`). This module is the one place that asks which:
+it picks the torque back end (:func:`torque_backend`, the kernel's torque block, and the arrays
+the kernel takes, :func:`kernel_plant`), and every function here is batched over leading axes and
 takes the arm last, as the two models' own functions do.
+
+A box of plants (:class:`workcycle.optimizer.arm.uncertainty.Uncertainty`) enters through its
+rows (:func:`box_rows`): the torque is linear in the inertial parameters, so the torque of a row,
+Δ_k·∂τ/∂π_k, is that of the arm with the one parameter Δ_k and every other zero (the 3R arm's
+lumped coefficients; a chain with only the payload's or one link's mass and inertia, gravity
+included). The worst case over the box is then exact (:func:`worst_case`).
 """
 
 from __future__ import annotations
@@ -10,9 +18,15 @@ import numpy as np
 
 from workcycle.optimizer.arm import chain, dynamics, kinematics
 from workcycle.optimizer.arm.chain import Chain
-from workcycle.optimizer.arm.params import ArmParams
+from workcycle.optimizer.arm.params import ArmParams, dynamics_coefficients
+from workcycle.optimizer.arm.uncertainty import Uncertainty
+from workcycle.optimizer.base.errors import InputError
 
-__all__ = ["Arm", "end_effector", "gravity_torque", "inverse_dynamics", "mass_matrix", "skeleton"]
+__all__ = ["BACKENDS", "Arm", "box_rows", "check_arm", "end_effector", "gravity_torque", "inverse_dynamics",
+           "kernel_plant", "mass_matrix", "row_torques", "skeleton", "torque_backend", "worst_case"]
+
+#: The torque back ends, by the names of their kernels (workcycle.optimizer.kernels).
+BACKENDS = ("closed_form", "chain")
 
 #: Either model of an arm; both have ``n`` (the number of joints), ``payload`` and ``replace``.
 Arm = ArmParams | Chain
@@ -55,3 +69,68 @@ def skeleton(q, arm: Arm) -> np.ndarray:
     if isinstance(arm, Chain):
         return chain.frame_origins(q, arm)
     return kinematics.joint_positions(q, arm)
+
+
+def check_arm(arm) -> None:
+    """Raise InputError("arm") unless arm is an arm model."""
+    if not isinstance(arm, (ArmParams, Chain)):
+        raise InputError("arm", f"expected ArmParams or Chain, got {type(arm).__name__}")
+
+
+def torque_backend(arm: Arm) -> str:
+    """The kernel whose torque block computes the arm's torques (one of :data:`BACKENDS`): the
+    closed form for the paper's 3R arm, the recursive Newton-Euler passes for any other chain."""
+    return "closed_form" if isinstance(arm, ArmParams) else "chain"
+
+
+def box_rows(box: Uncertainty, arm: Arm):
+    """The box's rows for the arm's back end, each a model whose torque is Δ_k·∂τ/∂π_k (rows of
+    zero width left out): (r, 8) lumped coefficients of the 3R arm, or a tuple of r chains (the
+    payload's, with a point mass Δ at the site alone, then each scaled link's, with that link's
+    mass and inertia times its scale alone)."""
+    box.check(arm)
+    if isinstance(arm, ArmParams):
+        return box.coefficient_rows(arm)
+    zeros = np.zeros(arm.n)
+    rows = []
+    if box.payload:
+        rows.append(arm.replace(mass=zeros, inertia=np.zeros((arm.n, 3, 3)), payload=box.payload))
+    for i, s in enumerate(box.mass_scale):
+        if s:
+            keep = np.arange(arm.n) == i
+            rows.append(arm.replace(mass=np.where(keep, s * arm.mass, 0.0),
+                                    inertia=np.where(keep[:, None, None], s * arm.inertia, 0.0), payload=0.0))
+    return tuple(rows)
+
+
+def row_torques(rows, q, qd, qdd, arm: Arm) -> np.ndarray:
+    """(r, ..., n) the torques of a box's rows (:func:`box_rows`) at states q, qd, qdd (..., n)
+    [N·m]; (0,) without rows."""
+    if len(rows) == 0:
+        return np.zeros(0)
+    if isinstance(arm, Chain):
+        return np.array([chain.inverse_dynamics(q, qd, qdd, r) for r in rows])
+    return np.array([dynamics.inverse_dynamics(q, qd, qdd, r) for r in rows])
+
+
+def worst_case(box: Uncertainty, rows, q, qd, qdd, arm: Arm) -> np.ndarray:
+    """The worst |τ_j| over the box along states q, qd, qdd (..., n) [rad, rad/s, rad/s²] ->
+    (..., n) [N·m]: :meth:`Uncertainty.worst_torque` with the rows' torques."""
+    tau = inverse_dynamics(q, qd, qdd, arm)
+    return box.worst_torque(tau, qd, qdd, row_torques(rows, q, qd, qdd, arm))
+
+
+def kernel_plant(arm: Arm, box: Uncertainty, rows) -> tuple:
+    """The plant tuple the arm's kernel takes (workcycle.optimizer.kernels), its box included:
+    for the 3R arm (k, rows, terms); for a chain its kernel_arrays, then the rows' moment,
+    inertia and mass stacked, then terms. terms is (3, n) of the joint effects' half-widths, or
+    (3, 0) when the box has none."""
+    effects = box.damping.any() or box.friction.any() or box.armature.any()
+    terms = np.ascontiguousarray(box.joint_terms()) if effects else np.zeros((3, 0))
+    if isinstance(arm, ArmParams):
+        return dynamics_coefficients(arm), np.ascontiguousarray(np.reshape(rows, (-1, 8))), terms
+    n = arm.n
+    stacked = [chain.kernel_arrays(r)[2:5] for r in rows]
+    row_arrays = tuple(np.ascontiguousarray(np.array([a[k] for a in stacked]).reshape((len(rows), *shape)))
+                       for k, shape in enumerate(((n, 3), (n, 6), (n,))))
+    return (*chain.kernel_arrays(arm), *row_arrays, terms)

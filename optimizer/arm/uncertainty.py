@@ -11,8 +11,9 @@ therefore, exactly,
     |τ_j(π_c)| + Σ_k |∂τ_j/∂π_k|·Δ_k,
 
 and at rest (q̇_j = 0) the static friction may take any value in [−f_c, f_c]: the bound adds
-f_c. The payload's and the links' terms are torques of the same dynamics with other
-coefficients (:meth:`Uncertainty.coefficient_rows`); the joint terms are per joint
+f_c. The payload's and the links' terms are torques of the same dynamics with other parameters,
+the box's rows (workcycle.optimizer.arm.backend.box_rows: the 3R arm's lumped coefficients,
+:meth:`Uncertainty.coefficient_rows`, or a chain with one parameter alone); the joint terms are per joint
 (:meth:`Uncertainty.joint_terms`). An empty box gives |τ_j(π₀)| exactly.
 """
 
@@ -23,23 +24,11 @@ import math
 
 import numpy as np
 
-from workcycle.optimizer.arm.dynamics import inverse_dynamics
 from workcycle.optimizer.arm.params import ArmParams, dynamics_coefficients
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.values import per_joint
 
 __all__ = ["Uncertainty"]
-
-
-def _joint_values(name: str, value, n: int, hi: float = math.inf) -> np.ndarray:
-    a = np.array(value, dtype=float)
-    if a.shape == ():
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise InputError(name, f"expected a scalar or {n} values, one per joint, got shape {a.shape}")
-    if not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a > hi):
-        raise InputError(name, f"values must be finite and in [0, {hi:g}], got {a.tolist()}")
-    a.setflags(write=False)
-    return a
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -66,9 +55,9 @@ class Uncertainty:
             raise InputError("payload", f"must be a finite number >= 0 [kg], got {self.payload!r}")
         n = np.size(self.damping)
         object.__setattr__(self, "payload", float(self.payload))
-        object.__setattr__(self, "mass_scale", _joint_values("mass_scale", self.mass_scale, n, hi=1.0))
+        object.__setattr__(self, "mass_scale", per_joint("mass_scale", self.mass_scale, n, lo=0.0, hi=1.0))
         for name in ("damping", "friction", "armature"):
-            object.__setattr__(self, name, _joint_values(name, getattr(self, name), n))
+            object.__setattr__(self, name, per_joint(name, getattr(self, name), n, lo=0.0))
 
     @classmethod
     def none(cls, n: int) -> Uncertainty:
@@ -86,7 +75,7 @@ class Uncertainty:
         return not (self.payload or self.mass_scale.any() or self.damping.any() or self.friction.any()
                     or self.armature.any())
 
-    def check(self, arm: ArmParams) -> None:
+    def check(self, arm) -> None:
         """Raise InputError unless the box fits the arm: n joints, a payload range >= 0."""
         if self.n != arm.n:
             raise InputError("uncertainty", f"has {self.n} joints, the arm {arm.n}")
@@ -136,12 +125,3 @@ class Uncertainty:
         centre = tau + b * qd + f * np.sign(qd) + a * qdd
         spread = np.sum(np.abs(row_torques), axis=0) if len(row_torques) else 0.0
         return np.abs(centre) + spread + b * np.abs(qd) + np.where(qd == 0.0, 2.0 * f, f) + a * np.abs(qdd)
-
-    def worst_case(self, arm: ArmParams, q, qd, qdd) -> np.ndarray:
-        """The worst case of |τ_j| over the box along states of a 3R arm: q, qd, qdd (..., 3)
-        [rad, rad/s, rad/s²] -> (..., 3) [N·m] (:meth:`worst_torque` with the arm's rows)."""
-        rows = self.coefficient_rows(arm)
-        tau = inverse_dynamics(q, qd, qdd, arm)
-        spread = np.array([inverse_dynamics(q, qd, qdd, r) for r in rows]) if len(rows) else []
-        return self.worst_torque(tau, qd, qdd, spread)
-

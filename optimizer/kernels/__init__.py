@@ -1,3 +1,4 @@
 """The compiled swarm evaluations: cost, continuous torque peaks and constraints of a whole swarm at
-once, for the 3R closed form (kernel) and for a chain (chain_kernel).
+once. One skeleton (skeleton) takes the torque block of a back end: the 3R closed form
+(closed_form) or a chain's recursive Newton-Euler passes (chain).
 """

@@ -9,7 +9,7 @@ integral ends exactly at t_k. At the paper's x* this gives 4767.12, the exact in
 paper's fixed-step value is 4765.15). A cycle longer than ``horizon`` (twice the cycle-time cap;
 it is infeasible by eq. 11 anyway) is integrated up to the horizon only.
 
-Torque peaks are continuous-time: see :mod:`workcycle.optimizer.kernels.kernel`. A result called feasible here
+Torque peaks are continuous-time: see :mod:`workcycle.optimizer.kernels.skeleton`. A result called feasible here
 keeps |M_i| <= M_max,i at every instant of the planned motion, not only at the samples.
 """
 
@@ -20,14 +20,14 @@ import math
 
 import numpy as np
 
-from workcycle.optimizer.arm import chain
+from workcycle.optimizer.arm import backend
 from workcycle.optimizer.arm.backend import Arm
-from workcycle.optimizer.arm.chain import Chain
-from workcycle.optimizer.arm.params import ArmParams, dynamics_coefficients
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import constraint_names, x_names
-from workcycle.optimizer.kernels import kernel
+from workcycle.optimizer.base.values import per_joint
+from workcycle.optimizer.kernels import chain as chain_kernel
+from workcycle.optimizer.kernels import closed_form
 from workcycle.optimizer.motion.profile import (
     MODELS,
     SCURVE,
@@ -54,6 +54,9 @@ REFINE_MARGIN = 0.02
 #: 1e-12 N·m, so an optimum on its limit could otherwise fail the replay's no-tolerance check by
 #: round-off alone.
 TORQUE_ROUNDOFF = 1e-9
+
+#: The kernel of each torque back end (workcycle.optimizer.arm.backend.BACKENDS).
+_KERNELS = {"closed_form": closed_form, "chain": chain_kernel}
 
 # Smallest t_a (and trapezoid t_z) a free shape is evaluated with [s]; below its bound the
 # shape is penalised anyway, this only keeps the motion defined.
@@ -104,21 +107,6 @@ class Evaluation:
     def violations(self, i: int = 0) -> dict[str, float]:
         """Violated constraints of particle i: name -> amount σ_k > 0."""
         return {name: float(v) for name, v in zip(self.names, self.sigma[i], strict=True) if v > 0.0}
-
-
-def _vecn(name, value, n, positive=False, nonneg=False, allow_inf=False):
-    a = np.array(value, dtype=float)
-    if a.shape == ():
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise InputError(name, f"expected a scalar or {n} values (one per joint), got shape {a.shape}")
-    if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
-        raise InputError(name, "values must be finite")
-    if positive and np.any(a <= 0):
-        raise InputError(name, "values must be positive")
-    if nonneg and np.any(a < 0):
-        raise InputError(name, "values must be non-negative")
-    return a
 
 
 def _weighted_sum(p: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -178,24 +166,22 @@ class Problem:
     uncertainty: Uncertainty | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.arm, (ArmParams, Chain)):
-            raise InputError("arm", f"expected ArmParams or Chain, got {type(self.arm).__name__}")
+        backend.check_arm(self.arm)
         n = self.arm.n
         fields = {
-            "q_start": _vecn("q_start", self.q_start, n),
-            "q_end": _vecn("q_end", self.q_end, n),
-            "t_accel": _vecn("t_accel", self.t_accel, n, nonneg=True),
-            "t_const": _vecn("t_const", self.t_const, n, nonneg=True),
-            "v_max": _vecn("v_max", self.v_max, n, positive=True),
-            "torque_limit": _vecn("torque_limit", self.torque_limit, n, positive=True),
-            "weights": _vecn("weights", self.weights, n, nonneg=True),
-            "t_accel_min": _vecn("t_accel_min", self.t_accel_min, n, positive=True),
-            "t_accel_max": _vecn("t_accel_max", self.t_accel_max, n, positive=True),
-            "t_const_max": _vecn("t_const_max", self.t_const_max, n, positive=True),
-            "max_jerk": _vecn("max_jerk", self.max_jerk, n, positive=True, allow_inf=True),
+            "q_start": per_joint("q_start", self.q_start, n),
+            "q_end": per_joint("q_end", self.q_end, n),
+            "t_accel": per_joint("t_accel", self.t_accel, n, lo=0.0),
+            "t_const": per_joint("t_const", self.t_const, n, lo=0.0),
+            "v_max": per_joint("v_max", self.v_max, n, lo=0.0, lo_open=True),
+            "torque_limit": per_joint("torque_limit", self.torque_limit, n, lo=0.0, lo_open=True),
+            "weights": per_joint("weights", self.weights, n, lo=0.0),
+            "t_accel_min": per_joint("t_accel_min", self.t_accel_min, n, lo=0.0, lo_open=True),
+            "t_accel_max": per_joint("t_accel_max", self.t_accel_max, n, lo=0.0, lo_open=True),
+            "t_const_max": per_joint("t_const_max", self.t_const_max, n, lo=0.0, lo_open=True),
+            "max_jerk": per_joint("max_jerk", self.max_jerk, n, lo=0.0, lo_open=True, allow_inf=True),
         }
         for name, arr in fields.items():
-            arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         models = model_ids(self.motion, n)
         models.setflags(write=False)
@@ -221,21 +207,12 @@ class Problem:
         box = self.uncertainty if self.uncertainty is not None else Uncertainty.none(n)
         if not isinstance(box, Uncertainty):
             raise InputError("uncertainty", f"expected an Uncertainty, got {type(box).__name__}")
-        if not box.empty:
-            if not isinstance(self.arm, ArmParams):
-                raise InputError("uncertainty", "a robust search is available for the 3R arm in closed form; "
-                                 "a general chain is searched for its nominal plant only")
-            box.check(self.arm)
         object.__setattr__(self, "uncertainty", box)
-        rows = box.coefficient_rows(self.arm) if not box.empty else np.zeros((0, 8))
-        terms = box.joint_terms() if (box.damping.any() or box.friction.any() or box.armature.any()) \
-            else np.zeros((3, 0))
-        object.__setattr__(self, "_robust", (np.ascontiguousarray(rows), np.ascontiguousarray(terms)))
-        if isinstance(self.arm, ArmParams):
-            object.__setattr__(self, "_k", dynamics_coefficients(self.arm))
-        else:
-            object.__setattr__(self, "_k", None)
-            object.__setattr__(self, "_chain_arrays", chain.kernel_arrays(self.arm))
+        # the box's rows, computed once per problem: the kernel, the checks and the recordings use them
+        rows = backend.box_rows(box, self.arm)
+        object.__setattr__(self, "_box_rows", rows)
+        object.__setattr__(self, "_kernel", _KERNELS[backend.torque_backend(self.arm)])
+        object.__setattr__(self, "_plant", backend.kernel_plant(self.arm, box, rows))
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -247,6 +224,12 @@ class Problem:
     def n(self) -> int:
         """The number of joints."""
         return self.arm.n
+
+    @property
+    def box_rows(self):
+        """The box's rows for the arm's back end (workcycle.optimizer.arm.backend.box_rows),
+        computed once per problem."""
+        return self._box_rows
 
     @property
     def x_names(self) -> tuple[str, ...]:
@@ -277,11 +260,6 @@ class Problem:
     def horizon(self) -> float:
         """Latest time integrated [s]: twice the cycle-time cap."""
         return 2.0 * self.cycle_cap
-
-    @property
-    def coefficients(self) -> np.ndarray:
-        """(8,) lumped dynamics constants of a 3R arm (None for a chain)."""
-        return self._k
 
     def shape_of(self, x) -> tuple[np.ndarray, np.ndarray]:
         """t_a and t_z of decision vectors: (p, n) each [s]."""
@@ -371,11 +349,7 @@ class Problem:
         args = (np.ascontiguousarray(x_eval[:, :2 * nj]), self.q_start, self.path, np.ascontiguousarray(ta),
                 np.ascontiguousarray(tz), self._models)
         outs = (float(self.dt), float(self.horizon), refine_from, p, peak, tpeak, speak)
-        if self._k is not None:
-            kernel.evaluate_swarm(*args, self._k, *outs, *self._robust)
-        else:
-            from workcycle.optimizer.kernels import chain_kernel  # noqa: PLC0415  (lands with the chain kernel)
-            chain_kernel.evaluate_swarm(*args, self._chain_arrays, *outs)
+        self._kernel.evaluate_swarm(*args, self._plant, *outs)
         tm = self.timing(x_eval)
         v, t0 = x[:, :nj], x[:, nj:2 * nj]
         sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]

@@ -18,10 +18,10 @@ import numpy as np
 
 from workcycle.optimizer.arm.backend import Arm
 from workcycle.optimizer.arm.chain import Chain
-from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError, ScenarioError
 from workcycle.optimizer.base.files import MAX_SCENARIO_BYTES, read_text
+from workcycle.optimizer.base.values import one_line
 from workcycle.optimizer.config.schema import (
     FIELDS,
     SEED_MAX,
@@ -125,11 +125,6 @@ _UNPRINTABLE = ("Cc", "Cf", "Zl", "Zp")
 _DESCRIPTION_CONTROLS = "\t\n\r"
 
 
-def one_line(text: str) -> str:
-    """text on one line: its non-blank lines joined by "; "."""
-    return "; ".join(part.strip() for part in text.splitlines() if part.strip())
-
-
 def _check_text(name: str, description: str) -> None:
     """The name: at most MAX_NAME characters, all printable; the description: no controls but
     tabs and line breaks."""
@@ -184,13 +179,10 @@ def _uncertainty(t: dict, arm: Arm) -> Uncertainty:
     try:
         box = Uncertainty(payload=u["payload"], mass_scale=np.array(u["mass_scale"]) / 100.0,
                           damping=u["damping"], friction=u["friction"], armature=u["armature"])
-        if not box.empty and isinstance(arm, ArmParams):
+        if not box.empty:
             box.check(arm)
     except InputError as e:
         raise ScenarioError(f"uncertainty.{e.field}" if e.field in u else "uncertainty", e.reason) from None
-    if not box.empty and not isinstance(arm, ArmParams):
-        raise ScenarioError("uncertainty", "a robust search is available for the 3R arm in closed form; a "
-                            "general chain is searched for its nominal plant only")
     return box
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from workcycle.optimizer.arm import backend as arms
 from workcycle.sim.recording.helpers import duration_column, log_series, time_series_view
 from workcycle.sim.recording.palette import joint_color
 
@@ -42,7 +43,7 @@ def log_robustness(rec: rr.RecordingStream, scenario, replay, rb) -> None:
     """
     pr = scenario.problem
     t = duration_column("time", replay.time)
-    worst = pr.uncertainty.worst_case(pr.arm, replay.q_plan, replay.qd_plan, replay.qdd_plan)
+    worst = arms.worst_case(pr.uncertainty, pr.box_rows, replay.q_plan, replay.qd_plan, replay.qdd_plan, pr.arm)
     limit = np.asarray(replay.torque_limit, dtype=float)
     ends = duration_column("time", [replay.time[0], replay.time[-1]])
     for i in range(pr.n):
@@ -60,5 +61,6 @@ def log_robustness(rec: rr.RecordingStream, scenario, replay, rb) -> None:
         rows.append(f"| {k + 1} | {kind} | {p.arm.payload:.4f} | {max(p.damping):.4g} | {max(p.frictionloss):.4g} | "
                     f"{max(p.armature):.4g} | {verdict} |")
     head = (f"**{rb.passed} of {rb.plants} plants pass** ({rb.vertices_passed} of {rb.vertices} vertices); "
+            f"nominal payload {pr.arm.payload:g} kg ± {rb.box.payload:g} kg; "
             f"tracking <= {rb.thresholds[0]:.3g} rad, final position <= {rb.thresholds[1]:.3g} m.\n\n")
     rec.log("robust/plants", rr.TextDocument(head + "\n".join(rows), media_type=rr.MediaType.MARKDOWN), static=True)
