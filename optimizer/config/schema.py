@@ -14,7 +14,7 @@ import dataclasses
 import math
 from typing import Any
 
-from workcycle.optimizer.base.errors import ScenarioError
+from workcycle.optimizer.base.errors import InputError, ScenarioError
 from workcycle.optimizer.motion.profile import MODELS
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "defaults",
     "field_name",
     "fit_joints",
+    "in_range",
 ]
 
 #: Largest seed (2^63 − 1, the largest TOML integer).
@@ -270,6 +271,19 @@ def check_number(where: str, value, f: Field, integer: bool = False) -> float | 
         op = "<" if f.hi_open else "<="
         raise ScenarioError(where, f"must be {op} {f.hi:g}, got {value!r}")
     return value
+
+
+def in_range(where: str, value, section: str, key: str) -> float:
+    """A number read from a file (e.g. an MJCF), checked against the scenario field it becomes
+    (``FIELDS[section][key]``), so that it satisfies exactly what a scenario file would.
+
+    Raises:
+      InputError: ``where`` (e.g. "actuator 'm2' forcerange").
+    """
+    try:
+        return float(check_number(where, float(value), FIELDS[section][key]))
+    except InputError as e:
+        raise InputError(e.field, e.reason) from None
 
 
 def _numbers(where: str, value, f: Field, n: int | None) -> list[float]:

@@ -33,8 +33,9 @@ import numpy as np
 from workcycle.optimizer.arm.chain import Chain
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import mjcf_files
+from workcycle.optimizer.base.values import one_line
+from workcycle.optimizer.config.schema import in_range
 from workcycle.sim.plant.chain_model import chain_from_model, chain_joints
-from workcycle.sim.plant.mjcf import in_range, one_line
 
 __all__ = ["Robot", "load_spec", "read_robot", "robot_from_model", "same_robot"]
 

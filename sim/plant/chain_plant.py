@@ -23,8 +23,8 @@ import numpy as np
 
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
 from workcycle.sim.plant.chain_mjcf import Robot, load_spec, robot_from_model, same_robot
-from workcycle.sim.plant.mjcf import fmt_numbers, one_line
 
 __all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature"]
 
@@ -41,17 +41,6 @@ PAYLOAD_BODY = "workcycle_payload"
 
 #: Compiled models kept (each a few tens of kB).
 _MODEL_CACHE = 64
-
-
-def _per_joint(name: str, value, n: int) -> tuple[float, ...]:
-    """A scalar or (n,) values, finite and non-negative, as n floats."""
-    try:
-        a = np.broadcast_to(np.asarray(value, dtype=float), (n,))
-    except (ValueError, TypeError):
-        raise InputError(name, f"expected a number or {n} numbers, got {value!r}") from None
-    if not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise InputError(name, f"expected finite values >= 0, got {fmt_numbers(a)}")
-    return tuple(float(v) for v in a)
 
 
 def mjcf_signature(path: str | Path, source: str = "robot.mjcf") -> tuple:
@@ -101,7 +90,7 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
         raise InputError("timestep", f"expected a positive number of seconds, got {timestep!r}")
     if integrator not in INTEGRATORS:
         raise InputError("integrator", f"expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
-    effects = tuple(_per_joint(name, v, robot.n) for name, v in (
+    effects = tuple(tuple(float(a) for a in per_joint(name, v, robot.n, lo=0.0)) for name, v in (
         ("damping", damping), ("frictionloss", frictionloss), ("armature", armature)))
     signature = mjcf_signature(robot.mjcf)
     # repr keeps every float exactly (and -0.0 apart from 0.0), so equal keys give equal models.

@@ -22,7 +22,7 @@ import numpy as np
 
 from workcycle.optimizer.arm.kinematics import UnreachableError
 from workcycle.optimizer.base.errors import InputError
-from workcycle.sim.plant.mjcf import fmt_numbers
+from workcycle.optimizer.base.values import fmt_numbers
 
 __all__ = ["MAX_ITERATIONS", "RESIDUAL_TOL", "solve_point"]
 

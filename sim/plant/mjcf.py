@@ -26,7 +26,8 @@ import numpy as np
 from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import mjcf_files
-from workcycle.optimizer.config.schema import FIELDS, check_number
+from workcycle.optimizer.base.values import fmt_numbers, one_line
+from workcycle.optimizer.config.schema import FIELDS, check_number, in_range
 
 __all__ = [
     "ACTUATORS",
@@ -38,9 +39,6 @@ __all__ = [
     "arm_from_mjcf",
     "compile_file",
     "paper_layout",
-    "fmt_numbers",
-    "in_range",
-    "one_line",
     "params_from_mjcf",
     "params_from_model",
     "torque_limits_from_model",
@@ -63,30 +61,11 @@ _AXES = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0))
 _ROUNDOFF = 1e-12
 
 
-def fmt_numbers(v) -> str:
-    """The numbers of v as "(a, b, c)", 6 significant digits each: how error messages show a vector."""
-    return "(" + ", ".join(f"{float(a):.6g}" for a in np.ravel(v)) + ")"
-
-
 def _named(model: mujoco.MjModel, kind: str, name: str):
     try:
         return getattr(model, kind)(name)
     except KeyError:
         raise InputError(f"{kind} {name!r}", "missing from the model") from None
-
-
-def in_range(where: str, value, section: str, key: str) -> float:
-    """A number read from a model, checked against the scenario field it becomes
-    (``FIELDS[section][key]``, e.g. robot.masses), so that an arm read from MJCF satisfies
-    exactly what a scenario file would.
-
-    Raises:
-      InputError: ``where`` (the element and attribute, e.g. "actuator 'm2' forcerange").
-    """
-    try:
-        return float(check_number(where, float(value), FIELDS[section][key]))
-    except InputError as e:
-        raise InputError(e.field, e.reason) from None
 
 
 def _finite(where: str, *values) -> None:
@@ -281,11 +260,6 @@ def torque_limits_from_model(model: mujoco.MjModel) -> np.ndarray:
                                     f"{fmt_numbers(a.forcerange)}")
         limits[i] = in_range(f"{where} forcerange", hi, "limits", "torque")
     return limits
-
-
-def one_line(message: str) -> str:
-    """A (MuJoCo) message on one line: its non-blank lines joined by "; "."""
-    return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
 def _at_most(where: str, value, section: str, key: str) -> None:

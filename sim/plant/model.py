@@ -22,8 +22,9 @@ from workcycle.optimizer.arm.chain import Chain
 from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
 from workcycle.sim.plant.chain_mjcf import read_robot
-from workcycle.sim.plant.chain_plant import build_chain_model
+from workcycle.sim.plant.chain_plant import INTEGRATORS, build_chain_model
 from workcycle.sim.plant.mjcf import (
     ACTUATORS,
     ARM_XML,
@@ -31,22 +32,10 @@ from workcycle.sim.plant.mjcf import (
     JOINTS,
     LINKS,
     PAYLOAD,
-    fmt_numbers,
-    one_line,
     params_from_model,
 )
 
 __all__ = ["Plant", "build_model", "mujoco_inverse", "without_contacts"]
-
-
-def _vecn(name: str, value, n: int = 3, lo: float = 0.0) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
-    if a.shape not in ((), (n,)):
-        raise InputError(name, f"expected a scalar or {n} values, one per joint, got shape {a.shape}")
-    a = np.broadcast_to(a, (n,)).copy()
-    if not np.all(np.isfinite(a)) or np.any(a < lo):
-        raise InputError(name, f"expected finite values >= {lo:g}, got {fmt_numbers(a)}")
-    return a
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,7 +62,8 @@ class Plant:
 
     def __post_init__(self) -> None:
         for name in ("damping", "frictionloss", "armature"):
-            object.__setattr__(self, name, tuple(float(v) for v in _vecn(name, getattr(self, name), self.arm.n)))
+            values = per_joint(name, getattr(self, name), self.arm.n, lo=0.0)
+            object.__setattr__(self, name, tuple(float(v) for v in values))
         if isinstance(self.arm, Chain) and self.mjcf is None:
             raise InputError("mjcf", "a chain's plant is built from its MJCF file, which is not given")
 
@@ -115,14 +105,6 @@ class Plant:
         return np.arange(3), np.ones(3)
 
 
-_INTEGRATORS = {
-    "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-}
-
-
 def _rescale_link_geoms(body: mujoco.MjsBody, old: float, new: float) -> None:
     """Stretch the capsules drawn along a link's z axis from length old to new."""
     for g in body.geoms:
@@ -154,14 +136,14 @@ def build_model(arm: ArmParams, torque_limit=(10.0, 50.0, 30.0), timestep: float
       InputError: bad arguments, or MuJoCo refuses the parameters (for example an inertia that
         violates the triangle inequality); one line.
     """
-    limits = _vecn("torque_limit", torque_limit)
+    limits = per_joint("torque_limit", torque_limit, 3, lo=0.0)
     if np.any(limits <= 0):
         raise InputError("torque_limit", f"expected positive values, got {fmt_numbers(limits)}")
     if not (math.isfinite(timestep) and timestep > 0):
         raise InputError("timestep", f"expected a positive number of seconds, got {timestep!r}")
-    if integrator not in _INTEGRATORS:
-        raise InputError("integrator", f"expected one of {', '.join(_INTEGRATORS)}, got {integrator!r}")
-    effects = tuple(tuple(float(a) for a in _vecn(n, v)) for n, v in (
+    if integrator not in INTEGRATORS:
+        raise InputError("integrator", f"expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    effects = tuple(tuple(float(a) for a in per_joint(n, v, 3, lo=0.0)) for n, v in (
         ("damping", damping), ("frictionloss", frictionloss), ("armature", armature)))
     source = ARM_XML if mjcf is None else Path(mjcf)
     content = files.read_bytes(source, "robot.mjcf", files.MAX_MJCF_BYTES)  # the one file guard
@@ -202,7 +184,7 @@ def _compiled(key: str, source: str, content: bytes | None, arm: ArmParams, limi
     spec = base.copy()
     damping, frictionloss, armature = effects
     spec.option.timestep = timestep
-    spec.option.integrator = _INTEGRATORS[integrator]
+    spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = [0.0, 0.0, -arm.gravity]
     links = [spec.body(name) for name in LINKS]
     distal = links[1:] + [spec.body(PAYLOAD)]
