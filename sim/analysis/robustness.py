@@ -30,7 +30,6 @@ import math
 import numpy as np
 
 from workcycle.optimizer.arm import backend as arms
-from workcycle.optimizer.arm import dynamics
 from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
@@ -137,8 +136,8 @@ def perturbed_thresholds(scenario: Scenario, x, box: Uncertainty) -> tuple[float
     """
     vs, us, pr = scenario.validation, scenario.uncertainty, scenario.problem
     p = plan(scenario, x)
-    rows = box.coefficient_rows(pr.arm) if isinstance(pr.arm, ArmParams) else np.zeros((0, 8))
-    dev = sum((np.abs(dynamics.inverse_dynamics(p.q, p.qd, p.qdd, 2.0 * r)) for r in rows), np.zeros_like(p.q))
+    rows = pr.box_rows if box is pr.uncertainty else arms.box_rows(box, pr.arm)
+    dev = sum((2.0 * np.abs(tau) for tau in arms.row_torques(rows, p.q, p.qd, p.qdd, pr.arm)), np.zeros_like(p.q))
     dev = dev + box.damping * np.abs(p.qd) + box.friction + box.armature * np.abs(p.qdd)
     kp = np.asarray(vs.kp, dtype=float)
     err = dev / np.where(kp > 0, kp, np.inf)
