@@ -23,7 +23,7 @@ from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 
 __all__ = ["BACKENDS", "Arm", "box_rows", "check_arm", "end_effector", "gravity_torque", "inverse_dynamics",
-           "kernel_plant", "mass_matrix", "row_torques", "skeleton", "torque_backend", "worst_case"]
+           "kernel_plant", "link_inertials", "mass_matrix", "row_torques", "skeleton", "torque_backend", "worst_case"]
 
 #: The torque back ends, by the names of their kernels (workcycle.optimizer.kernels).
 BACKENDS = ("closed_form", "chain")
@@ -69,6 +69,13 @@ def skeleton(q, arm: Arm) -> np.ndarray:
     if isinstance(arm, Chain):
         return chain.frame_origins(q, arm)
     return kinematics.joint_positions(q, arm)
+
+
+def link_inertials(arm: Arm) -> np.ndarray:
+    """(n, 4) each link's mass [kg] and principal inertias about its centre of mass [kg·m²]."""
+    if isinstance(arm, Chain):
+        return np.column_stack([arm.mass, np.linalg.eigvalsh(arm.inertia)])
+    return np.column_stack([arm.masses, np.asarray(arm.inertia, dtype=float)])
 
 
 def check_arm(arm) -> None:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workcycle.optimizer.arm.backend import Arm
+from workcycle.optimizer.arm.backend import Arm, link_inertials
 from workcycle.optimizer.arm.chain import Chain
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError, ScenarioError
@@ -186,10 +186,9 @@ def _uncertainty(t: dict, arm: Arm) -> Uncertainty:
             box.check(arm)
     except InputError as e:
         raise ScenarioError(f"uncertainty.{e.field}" if e.field in u else "uncertainty", e.reason) from None
+    sizes = link_inertials(arm) if box.mass_scale.any() else None  # (n, 4) mass, principal inertias
     for i, s in enumerate(box.mass_scale):  # the box's lightest plant must be one a simulator accepts
-        sizes = ([arm.masses[i], *arm.inertia[i]] if isinstance(arm, ArmParams)
-                 else [arm.mass[i], *np.linalg.eigvalsh(arm.inertia[i])])  # mass, principal inertias
-        lightest = (1.0 - s) * np.array([v for v in sizes if v > 0]) if s else None
+        lightest = (1.0 - s) * sizes[i][sizes[i] > 0] if s else None
         if lightest is not None and lightest.size and lightest.min() <= _LIGHTEST:
             given = u["mass_scale"][i] if isinstance(u["mass_scale"], list) else u["mass_scale"]  # [%]
             raise ScenarioError("uncertainty.mass_scale", f"at {given!r} % link {i + 1}'s lightest plant has a mass "
