@@ -37,6 +37,7 @@ def big_payload(tmp_path):
     return sc
 
 
+@pytest.mark.slow
 def test_the_run_folder_reproduces_an_mjcf_verdict(big_payload, tmp_path, cli):
     code, stdout, stderr = cli("run", big_payload, "--out", tmp_path / "runs", "--json")
     assert code == 1, stderr
@@ -57,6 +58,7 @@ def test_the_run_folder_reproduces_an_mjcf_verdict(big_payload, tmp_path, cli):
     assert replay["first_failure"] == "contact" and replay["x"] == doc["validation"]["x"]
 
 
+@pytest.mark.slow
 def test_a_result_from_another_scenario_needs_force(tmp_path, cli):
     result = tmp_path / "result.json"
     code, stdout, _ = cli("optimize", "--json", "--seed", "2")

@@ -186,6 +186,7 @@ def test_an_unwritable_out_is_bad_input(tmp_path, cli):
     assert (code, stdout) == (2, "") and stderr.startswith("workcycle: error: --out: cannot create")
 
 
+@pytest.mark.slow
 def test_the_result_of_a_run_reads_back(tmp_path, cli):
     """The published folder passed its own read-back: every file parses."""
     code, stdout, _ = cli("run", "--out", tmp_path, "--json")
@@ -195,6 +196,7 @@ def test_the_result_of_a_run_reads_back(tmp_path, cli):
     shutil.rmtree(folder)
 
 
+@pytest.mark.slow
 def test_os_error_text_names_errno(tmp_path, monkeypatch, cli):
     """Any OSError while writing is the environment's failure: status 3 and its errno name."""
     from workcycle.sim.jobs import pipeline

@@ -24,6 +24,7 @@ def default_run(tmp_path_factory):
     return code, stdout, stderr, out
 
 
+@pytest.mark.slow
 def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
     code, stdout, stderr, out = default_run
     assert code == 0, stderr

@@ -181,6 +181,7 @@ def test_the_site_position_has_mujocos_jacobian(ur5e):
         assert np.max(np.abs(arms.end_effector(q, pr.arm) - data.site(ur5e.site).xpos)) < 1e-12
 
 
+@pytest.mark.slow
 def test_workcycle_run_ur5e_passes_with_a_torque_limit_active(cli, tmp_path):
     """The 6-joint scenario end to end: every joint moves, the shoulder lift works at its limit,
     and the replay passes."""

@@ -21,6 +21,7 @@ def scenario():
     return load()
 
 
+@pytest.mark.slow
 def test_default_search_meets_the_quality_target(scenario):
     pr = scenario.problem
     good = 0
@@ -97,6 +98,7 @@ def test_optimize_cli_text_and_bad_options(cli, paper_scenario):
 _FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the shape free
 
 
+@pytest.mark.slow
 def test_free_shape_search_meets_its_target_and_validates():
     from workcycle.optimizer.scenario.loader import DEFAULT_SCENARIO
     from workcycle.sim.validate.checks import validate

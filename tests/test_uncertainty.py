@@ -141,6 +141,7 @@ def test_bad_uncertainty_names_the_field(text, field, reason):
     assert (e.value.field, e.value.reason) == (field, reason)
 
 
+@pytest.mark.slow
 def test_the_run_picks_a_robust_candidate_and_prices_it(cli, tmp_path):
     """workcycle run with [uncertainty], on a small budget: the chosen cycle passes every plant,
     the nominal optimum's pass count and the uniform reserve are reported."""
