@@ -178,6 +178,7 @@ def test_continuous_peaks_match_fine_sampling(problem):
     assert worst_gap < REFINE_MARGIN / 4
 
 
+@pytest.mark.slow
 def test_feasible_means_feasible_between_samples(problem):
     """Whatever the fast mode calls feasible keeps every limit on a 250x finer grid."""
     xs = _near_boundary(problem, 20, seed=3)
