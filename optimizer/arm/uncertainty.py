@@ -37,8 +37,9 @@ class Uncertainty:
 
     Attributes:
       payload: half-width of the payload's range [kg]: the payload lies in nominal ± payload.
-      mass_scale: (n,) half-width of each link's mass scale (fraction: 0.1 is ±10 %): the
-        link's mass, first moment and inertia all scale by a factor in [1 − s, 1 + s].
+      mass_scale: (n,) half-width of each link's mass scale (fraction: 0.1 is ±10 %), below 1
+        (at 1 a link of the box has no mass): the link's mass, first moment and inertia all
+        scale by a factor in [1 − s, 1 + s].
       damping: (n,) largest viscous damping of each joint [N·m·s/rad], from 0.
       friction: (n,) largest Coulomb friction of each joint [N·m], from 0.
       armature: (n,) largest rotor inertia reflected to each joint [kg·m²], from 0.
@@ -56,6 +57,8 @@ class Uncertainty:
         n = np.size(self.damping)
         object.__setattr__(self, "payload", float(self.payload))
         object.__setattr__(self, "mass_scale", per_joint("mass_scale", self.mass_scale, n, lo=0.0, hi=1.0))
+        if np.any(self.mass_scale >= 1.0):  # at 1 a link of the box's lightest plant has no mass
+            raise InputError("mass_scale", f"values must be below 1, got {self.mass_scale.tolist()}")
         for name in ("damping", "friction", "armature"):
             object.__setattr__(self, name, per_joint(name, getattr(self, name), n, lo=0.0))
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workcycle.optimizer.arm.backend import Arm
+from workcycle.optimizer.arm.backend import Arm, link_inertials
 from workcycle.optimizer.arm.chain import Chain
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError, ScenarioError
@@ -121,6 +121,9 @@ MAX_NAME = 64
 #: the bidirectional overrides, which reorder what a terminal shows) and line or paragraph
 #: separators. Printed raw, they could rewrite the terminal or hide text.
 _UNPRINTABLE = ("Cc", "Cf", "Zl", "Zp")
+#: The smallest mass [kg] and principal inertia [kg·m²] a link of a plant may have: MuJoCo's
+#: mjMINVAL (mjmodel.h), below which it refuses a moving body.
+_LIGHTEST = 1e-15
 #: The controls a description may hold (it is free text, possibly several lines).
 _DESCRIPTION_CONTROLS = "\t\n\r"
 
@@ -183,6 +186,13 @@ def _uncertainty(t: dict, arm: Arm) -> Uncertainty:
             box.check(arm)
     except InputError as e:
         raise ScenarioError(f"uncertainty.{e.field}" if e.field in u else "uncertainty", e.reason) from None
+    sizes = link_inertials(arm) if box.mass_scale.any() else None  # (n, 4) mass, principal inertias
+    for i, s in enumerate(box.mass_scale):  # the box's lightest plant must be one a simulator accepts
+        lightest = (1.0 - s) * sizes[i][sizes[i] > 0] if s else None
+        if lightest is not None and lightest.size and lightest.min() <= _LIGHTEST:
+            given = u["mass_scale"][i] if isinstance(u["mass_scale"], list) else u["mass_scale"]  # [%]
+            raise ScenarioError("uncertainty.mass_scale", f"at {given!r} % link {i + 1}'s lightest plant has a mass "
+                                f"or inertia of {lightest.min():.3g} (kg, kg·m²), not above {_LIGHTEST:g}")
     return box
 
 
