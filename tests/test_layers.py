@@ -106,7 +106,8 @@ def test_the_readme_draws_every_folder_with_its_modules():
         for folder in sorted(p for p in (ROOT / pkg).iterdir() if (p / "__init__.py").is_file()):
             assert f"{folder.name}/" in entries, f"the README's layout lacks {pkg}/{folder.name}/"
             words = set(re.findall(r"\w+", entries[f"{folder.name}/"]))
-            missing = [m.stem for m in folder.glob("*.py") if m.stem not in ("__init__", "__main__") and m.stem not in words]
+            stems = {m.stem for m in folder.glob("*.py")} - {"__init__", "__main__"}
+            missing = sorted(stems - words)
             assert not missing, f"the README's line for {pkg}/{folder.name}/ lacks {missing}"
 
 
