@@ -88,7 +88,7 @@ class ArmParams:
 
 
 #: The paper's arm: Tab. 2 and the inertia tensors of spec §1, the scenario schema's defaults.
-PAPER_ARM = ArmParams(**{k: v for k, v in defaults("robot").items() if k not in ("mjcf", "site")})
+PAPER_ARM = ArmParams(**{k: v for k, v in defaults("robot").items() if k not in ("mjcf", "site", "base")})
 
 # Indices into the coefficient vector returned by dynamics_coefficients.
 K0, KA, KB, KC, KD, KE, KG2, KG3 = range(8)

@@ -53,7 +53,7 @@ class Field:
     strings allowed. allow_inf admits +inf beyond hi as well, where it means "no limit".
     """
 
-    kind: str  # float, int, bool, str, joints, vec3s, mat33, point, models
+    kind: str  # float, int, bool, str, joints, vec3s, pose, mat33, point, models
     default: Any
     unit: str = ""
     doc: str = ""
@@ -91,6 +91,9 @@ FIELDS: dict[str, dict[str, Field]] = {
                          "z along the link, y along the joint axis", lo=0, lo_open=True, hi=1e6),
         "payload": Field("float", 2.0, "kg", "point mass at the end effector", lo=0, hi=1e6),
         "gravity": Field("float", 9.81, "m/s²", "gravitational acceleration", lo=0, hi=100.0),
+        "base": Field("pose", [0.0, 0.0, 0.0, 0.0], "m, rad", "where the arm stands: [x, y, z, yaw], its base "
+                      "moved by (x, y, z) and turned by yaw about the vertical; Cartesian task points stay "
+                      "in the world", lo=-1000.0, hi=1000.0),
     },
     "task": {
         "start": Field("point", {"joints": [-0.266, -0.607, -1.928]}, "rad or m",
@@ -350,6 +353,8 @@ def check_value(where: str, value, f: Field):
         return float(check_number(where, value, f))
     if f.kind == "vec3s":
         return _numbers(where, value, f, 3)
+    if f.kind == "pose":
+        return _numbers(where, value, f, 4)
     if f.kind == "mat33":
         if not isinstance(value, list) or len(value) != 3:
             raise ScenarioError(where, f"expected 3 rows of 3 numbers, got {value!r}")

@@ -41,7 +41,7 @@ class RobotReader(Protocol):
 def _mjcf_path(robot: dict, given: set, source: Path | None) -> Path:
     """The MJCF file robot.mjcf names, with every file it names checked by the one file guard
     (:func:`workcycle.optimizer.base.files.mjcf_files`), and no other robot field given."""
-    clash = sorted(k for (s, k) in given if s == "robot" and k not in ("mjcf", "payload", "site"))
+    clash = sorted(k for (s, k) in given if s == "robot" and k not in ("mjcf", "payload", "site", "base"))
     if clash:
         raise ScenarioError(f"robot.{clash[0]}", "cannot be given together with robot.mjcf")
     base = source.parent if source else Path.cwd()

@@ -32,6 +32,7 @@ from workcycle.optimizer.config.schema import (
 )
 from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.scenario.cell import RobotReader, fit_fields, read_arm, resolve_point
+from workcycle.optimizer.scenario.placement import ORIGIN, is_origin, point_in_base
 
 __all__ = [
     "ASSETS",
@@ -60,9 +61,15 @@ ASSETS = Path(__file__).resolve().parents[2] / "assets"
 DEFAULT_SCENARIO = ASSETS / "paper.toml"
 
 
+#: The prefix of the sweep specs shipped beside the scenarios (``workcycle sweep``), which are
+#: not scenarios themselves.
+SWEEP_PREFIX = "sweep_"
+
+
 def shipped_scenarios() -> dict[str, Path]:
-    """The scenarios shipped in workcycle.assets, by name (the file name without .toml)."""
-    return {p.stem: p for p in sorted(ASSETS.glob("*.toml"))}
+    """The scenarios shipped in workcycle.assets, by name (the file name without .toml); the
+    sweep specs there (SWEEP_PREFIX) are not among them."""
+    return {p.stem: p for p in sorted(ASSETS.glob("*.toml")) if not p.stem.startswith(SWEEP_PREFIX)}
 
 
 def resolve_path(path: str | Path | None) -> Path:
@@ -99,6 +106,8 @@ class Scenario:
       site: the end-effector site of a chain's MJCF ("" for the 3R arm).
       source: the file read, or None for text.
       resolved: the complete table of every field's value, as a TOML-ready dict.
+      base: robot.base, (x, y, z, yaw) [m, rad]: where the arm stands in the world
+        (:mod:`workcycle.optimizer.scenario.placement`).
     """
 
     name: str
@@ -112,6 +121,7 @@ class Scenario:
     site: str
     source: Path | None
     resolved: dict
+    base: tuple[float, ...] = ORIGIN
 
 
 #: Longest scenario name [characters]; it becomes part of run folder names.
@@ -222,10 +232,13 @@ def _resolved(t: dict, q_a: np.ndarray, q_b: np.ndarray, arm: Arm, mjcf: Path | 
     resolved["task"] = {"start": {"joints": [float(a) for a in q_a]},
                         "end": {"joints": [float(a) for a in q_b]}}
     if isinstance(arm, Chain):  # a chain's numbers are its file's: the table names the file
-        resolved["robot"] = {"mjcf": str(mjcf), "site": t["robot"]["site"], "payload": arm.payload}
+        resolved["robot"] = {"mjcf": str(mjcf), "site": t["robot"]["site"], "payload": arm.payload,
+                             "base": t["robot"]["base"]}
     else:  # a 3R arm's copy carries the arm's numbers, whatever file they were read from
         resolved["robot"].pop("mjcf")
         resolved["robot"].pop("site")
+    if is_origin(t["robot"]["base"]):  # the default: left out, as before the field existed
+        resolved["robot"].pop("base")
     return resolved
 
 
@@ -245,6 +258,8 @@ def resolved_with_mjcf(scenario: Scenario, mjcf: str) -> dict:
     if isinstance(scenario.problem.arm, Chain):
         robot["site"] = scenario.resolved["robot"]["site"]
     robot["payload"] = scenario.resolved["robot"]["payload"]
+    if "base" in scenario.resolved["robot"]:
+        robot["base"] = scenario.resolved["robot"]["base"]
     table["robot"] = robot
     return table
 
@@ -273,8 +288,9 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
     arm, mjcf = read_arm(t, given, source, reader)
     fit_fields(t, given, arm.n)
     site = t["robot"]["site"]
-    q_a, q_b = (resolve_point(f"task.{k}", t["task"][k], arm, mjcf, site, ("task", k) in given, reader)
-                for k in ("start", "end"))
+    base = tuple(t["robot"]["base"])  # Cartesian points are the world's: solved in the base frame
+    q_a, q_b = (resolve_point(f"task.{k}", point_in_base(t["task"][k], base), arm, mjcf, site,
+                              ("task", k) in given, reader) for k in ("start", "end"))
     if np.array_equal(q_a, q_b):
         raise ScenarioError("task.end", "equals task.start, so there is no motion to optimise")
     _check_sampling(t)
@@ -292,6 +308,7 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
         mjcf=mjcf,
         site=site,
         source=source,
+        base=base,
         resolved=_resolved(t, q_a, q_b, arm, mjcf),
     )
 
@@ -372,6 +389,8 @@ def fingerprint(scenario: Scenario) -> str:
     # Keys sorted, so that the order a file gives its fields in does not matter; robot.mjcf
     # (where the arm's numbers came from) left out, since the numbers themselves are in.
     sections = FINGERPRINT_SECTIONS + (() if scenario.problem.uncertainty.empty else ("uncertainty",))
+    # (robot.base at the origin is not in the table: a scenario keeps the fingerprint it had
+    # before the field existed, and its result files stay valid.)
     table = {s: {k: v for k, v in sorted(scenario.resolved[s].items()) if (s, k) != ("robot", "mjcf")}
              for s in sections}
     if isinstance(scenario.problem.arm, Chain):  # the numbers of a chain read from its file

@@ -55,7 +55,9 @@ import numpy as np
 from workcycle.optimizer.arm import backend as arm
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario
+from workcycle.optimizer.scenario.placement import to_world
 from workcycle.sim.plant.model import Plant, mujoco_inverse
+from workcycle.sim.plant.placement import place
 
 __all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay"]
 
@@ -271,7 +273,7 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
         kp, kd = np.zeros(pr.n), np.zeros(pr.n)
     offset = tau_ff + kp * q_plan + kd * qd_plan  # τ_cmd = offset − Kp·q − Kd·q̇
 
-    model = plant.build(limit, dt)
+    model = place(plant.build(limit, dt), scenario.base)  # the arm where it stands in the cell
     # A diverged state stays diverged (MuJoCo would otherwise reset it to qpos0 and carry on),
     # so that the checks see it. The model is this replay's own copy.
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
@@ -306,7 +308,8 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
         key=lambda c: c.first_time))
     arrays = {"time": t, "q_plan": q_plan, "qd_plan": qd_plan, "qdd_plan": qdd_plan, "q_sim": q_sim,
               "qd_sim": qd_sim, "tau_ff": tau_ff, "ff_time": t_ff, "tau_cmd": tau_cmd, "tau_applied": tau_applied,
-              "tau_required": tau_required, "ee_plan": arm.end_effector(q_plan, pr.arm), "ee_sim": ee_sim,
+              "tau_required": tau_required, "ee_sim": ee_sim,
+              "ee_plan": to_world(arm.end_effector(q_plan, pr.arm), scenario.base),  # in the world, as ee_sim
               "torque_limit": limit, "x": x}
     return Replay(cycle_time=float(pr.timing(x[None]).cycle_time[0]),
                   end_index=end_index, timestep=dt, open_loop=open_loop, plant=plant,
