@@ -34,6 +34,7 @@ from workcycle.optimizer.scenario.loader import ASSETS, SEED_MAX, shipped_scenar
 from workcycle.optimizer.search.pareto import POINTS
 from workcycle.sim.analysis.regress import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
 from workcycle.sim.analysis.robustness import PerturbationRanges, robustness
+from workcycle.sim.app import sweep_command
 from workcycle.sim.jobs import commands as jobs
 from workcycle.sim.jobs import pareto as pareto_job
 from workcycle.sim.jobs import pipeline
@@ -62,7 +63,7 @@ def _flag(args, field: str) -> str:
     """The name the user gave a library field on this command line."""
     if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
         return "--result"
-    if field in ("x", "result", "out", "points", "plots", "samples"):
+    if field in ("x", "result", "out", "points", "plots", "samples", "scheduler", "workers"):
         return "--" + field
     return field
 
@@ -164,6 +165,10 @@ def cmd_pareto(args) -> int:
                        progress=not args.json and sys.stderr.isatty())
     print(dumps(r.document) if args.json else text.format_front(sc, r))
     return EXIT_OK if r.passed else EXIT_FAIL
+
+
+def cmd_sweep(args) -> int:
+    return EXIT_OK if sweep_command.run(args) else EXIT_FAIL
 
 
 # -- the parsers ------------------------------------------------------------------------------
@@ -316,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_harness_commands(sub)
     _add_pareto_command(sub)
+    sweep_command.add_parser(sub, _whole_number, cmd_sweep)
     return p
 
 
