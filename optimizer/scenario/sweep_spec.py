@@ -168,8 +168,11 @@ def _axis(i: int, ax, sampled: bool) -> tuple[str, list]:
             raise InputError(f"{where}.range", f"count must be a whole number >= 1, got {r[2]!r}")
         if r[2] > MAX_POINTS:
             raise InputError(f"{where}.range", f"count {r[2]:,} is more than {MAX_POINTS:,} points")
-        # 12 significant digits: steps of 0.1 give 0.1, not 0.09999999999999999 or 2.8e-17
-        return name, [float(f"{v:.12g}") + 0.0 for v in np.linspace(r[0], r[1], r[2])]
+        # rounded to 12 digits of the range's scale: steps of 0.1 give 0.1 and 0, not
+        # 0.09999999999999999 and 2.8e-17
+        scale = max(abs(r[0]), abs(r[1]))
+        digits = 12 - int(math.floor(math.log10(scale))) if scale > 0 else 0
+        return name, [round(float(v), digits) + 0.0 for v in np.linspace(r[0], r[1], r[2])]
     if r[1] < r[0]:
         raise InputError(f"{where}.range", f"lo must be <= hi, got {r}")
     return name, [float(r[0]), float(r[1])]

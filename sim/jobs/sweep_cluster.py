@@ -35,11 +35,15 @@ WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_TH
               "MKL_NUM_THREADS": "1", "RUST_LOG": "off"}
 
 
+def _bokeh() -> bool:
+    """Whether bokeh, which the dashboard needs and workcycle does not install, is there."""
+    return importlib.util.find_spec("bokeh") is not None
+
+
 def _local_cluster(workers: int | None):
     from distributed import LocalCluster
 
-    # the dashboard needs bokeh, which workcycle does not install; serve it where it is there
-    dashboard = "127.0.0.1:0" if importlib.util.find_spec("bokeh") is not None else None
+    dashboard = "127.0.0.1:0" if _bokeh() else None  # on the loopback interface, as the cluster
     return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                         host="127.0.0.1", dashboard_address=dashboard, env=dict(WORKER_ENV),
                         silence_logs=logging.ERROR)
@@ -66,7 +70,7 @@ def run_on_dask(tasks: Sequence, on_done: Callable, *, scheduler: str | None, wo
             n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
             where = f"the scheduler {scheduler} ({n} worker{'s' if n != 1 else ''} now)"
         services = client.scheduler_info(n_workers=0).get("services", {})
-        link = client.dashboard_link if "dashboard" in services else None
+        link = client.dashboard_link if "dashboard" in services and (scheduler or _bokeh()) else None
         announce(f"dask: {where}; dashboard {link or 'none (install bokeh for one)'}")
         by_key = {}
         futures = []
