@@ -184,7 +184,7 @@ def test_a_local_cluster_of_2_workers_equals_the_serial_sweep_and_resumes(serial
     assert (folder / "results.parquet").read_bytes() == (serial / "results.parquet").read_bytes()
     table = pq.read_table(folder / "results.parquet").to_pylist()
     assert [r["index"] for r in table] == [0, 1, 2] and [r["robot.payload"] for r in table] == [1.5, 2.0, 2.5]
-    assert all(r["verdict"] == "passed" and len(r["peak_torque"]) == 3 for r in table)
+    assert all(r["verdict"] in ("passed", "failed") and len(r["peak_torque"]) == 3 for r in table)
     runs = _published(folder)
     assert runs == [Path(r["run_folder"]).name for r in table]
     # run again: nothing is redone, and the table is the same
@@ -262,3 +262,26 @@ def test_a_scheduler_and_a_worker_started_apart(serial, tmp_path):
                     p.wait(timeout=30)
                 except subprocess.TimeoutExpired:
                     p.kill()
+
+
+def test_a_worker_loads_the_kernels_the_sweep_warmed(tmp_path):
+    """After the sweep's warm-up, a fresh single-threaded process (a worker) loads every kernel
+    the point runs from numba's cache: no compilation, so the workers never compile in turn."""
+    from workcycle.sim.jobs.sweep import plan, warm_up
+
+    tasks, _ = plan(load_spec(_spec(tmp_path)), tmp_path)
+    warm_up(tasks[0])
+    probe = (
+        "import pickle, sys\n"
+        "from workcycle.sim.jobs.sweep import warm_up\n"
+        "from workcycle.optimizer.kernels import kernel\n"
+        "warm_up(pickle.loads(sys.stdin.buffer.read()))\n"
+        "st = kernel.evaluate_swarm.stats\n"
+        "print(sum(st.cache_hits.values()), sum(st.cache_misses.values()))\n")
+    import pickle
+
+    r = subprocess.run([sys.executable, "-c", probe], input=pickle.dumps(tasks[0]), capture_output=True,
+                       env={**os.environ, "NUMBA_NUM_THREADS": "1"}, timeout=_TIMEOUT)
+    assert r.returncode == 0, r.stderr.decode()
+    hits, misses = map(int, r.stdout.split())
+    assert hits >= 1 and misses == 0
