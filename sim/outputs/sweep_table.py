@@ -88,7 +88,7 @@ def write_heat_map(path: Path, name: str, fields: Sequence[str], rows: Sequence[
     fig = Figure(figsize=(7.5, 6.0 if m.y_field else 4.5), dpi=120)
     FigureCanvasAgg(fig)
     ax = fig.subplots()
-    fig.subplots_adjust(left=0.13, right=0.97, top=0.9, bottom=0.12)
+    fig.subplots_adjust(left=0.13, right=0.97, top=0.92, bottom=0.2)
     bad = ~m.passed
     if m.y_field:
         xs, ys = np.unique(m.x), np.unique(m.y)
@@ -128,8 +128,8 @@ def write_heat_map(path: Path, name: str, fields: Sequence[str], rows: Sequence[
         ax.grid(alpha=0.3)
     ax.set_xlabel(_label(m.x_field))
     ax.set_title(f"Sweep {name!r}: {int(m.passed.sum())} of {len(m.x)} points pass")
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8, loc="upper right", framealpha=0.85)
+    if ax.get_legend_handles_labels()[0]:  # below the axes: no cell hidden
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=2, frameon=False)
     fig.savefig(path, dpi=120)
     return Path(path)
 
