@@ -174,6 +174,7 @@ def test_a_base_out_of_reach_is_an_invalid_point_not_an_error(tmp_path):
 
 
 # -- on Dask ----------------------------------------------------------------------------------
+@pytest.mark.slow  # sweeps in fresh processes, on a cluster
 def test_a_local_cluster_of_2_workers_equals_the_serial_sweep_and_resumes(serial, tmp_path):
     spec = _spec(tmp_path)
     code, out, err = _sweep(spec, "--workers", "2", "--out", tmp_path / "out")
@@ -202,6 +203,7 @@ def _children(pid: int) -> list:
     return psutil.Process(pid).children(recursive=True)
 
 
+@pytest.mark.slow  # sweeps in fresh processes, on a cluster
 def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(serial, tmp_path):
     """SIGKILL one worker process while both are running points: its point is run again
     elsewhere, and the table equals the serial one (no point lost, none twice)."""
@@ -232,6 +234,7 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(serial, tmp_path
     assert len(_published(folder)) == 3 and len(list((folder / "points").glob("*.json"))) == 3
 
 
+@pytest.mark.slow  # sweeps in fresh processes, on a cluster
 def test_a_scheduler_and_a_worker_started_apart(serial, tmp_path):
     """`dask scheduler` and `dask worker` as processes of their own, on 127.0.0.1 only."""
     dask = Path(sys.executable).with_name("dask")

@@ -43,10 +43,12 @@ def _bokeh() -> bool:
 def _local_cluster(workers: int | None):
     from distributed import LocalCluster
 
-    dashboard = "127.0.0.1:0" if _bokeh() else None  # on the loopback interface, as the cluster
+    # The scheduler's HTTP server (health, and the dashboard where bokeh is there) on a free port
+    # of the loopback interface, as the cluster itself: never another address, never a clash.
+    dashboard = "127.0.0.1:0" if _bokeh() else None
     return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                         host="127.0.0.1", dashboard_address=dashboard, env=dict(WORKER_ENV),
-                        silence_logs=logging.ERROR)
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, silence_logs=logging.ERROR)
 
 
 def run_on_dask(tasks: Sequence, on_done: Callable, *, scheduler: str | None, workers: int | None,
@@ -70,7 +72,9 @@ def run_on_dask(tasks: Sequence, on_done: Callable, *, scheduler: str | None, wo
             n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
             where = f"the scheduler {scheduler} ({n} worker{'s' if n != 1 else ''} now)"
         services = client.scheduler_info(n_workers=0).get("services", {})
-        link = client.dashboard_link if "dashboard" in services and (scheduler or _bokeh()) else None
+        # the HTTP server is there without bokeh too (health checks); the dashboard is not
+        has_bokeh = client.run_on_scheduler(_bokeh) if scheduler else _bokeh()
+        link = client.dashboard_link if "dashboard" in services and has_bokeh else None
         announce(f"dask: {where}; dashboard {link or 'none (install bokeh for one)'}")
         by_key = {}
         futures = []
