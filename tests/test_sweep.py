@@ -288,3 +288,45 @@ def test_a_worker_loads_the_kernels_the_sweep_warmed(tmp_path):
     assert r.returncode == 0, r.stderr.decode()
     hits, misses = map(int, r.stdout.split())
     assert hits >= 1 and misses == 0
+
+
+def test_a_list_of_files_is_one_point_each(tmp_path):
+    (tmp_path / "a.toml").write_text('name = "a"\n[robot]\npayload = 1.0\n')
+    spec = load_spec(_spec(tmp_path, 'files = ["a.toml", "free_shape"]\n[set]\n"search.max_evaluations" = 100\n'))
+    assert spec.fields == ("scenario",) and [p.values for p in spec.points] == [{"scenario": "a.toml"},
+                                                                                 {"scenario": "free_shape"}]
+    a, b = (loader.loads(p.text, source=p.source) for p in spec.points)
+    assert (a.name, a.problem.arm.payload, a.search.max_evaluations) == ("a", 1.0, 100)
+    assert b.problem.shape_free and b.search.max_evaluations == 100
+
+
+def _rows():
+    """Rows of a 2 x 2 grid over the base's x and y, one cell out of reach."""
+    rows = []
+    for i, (x, y) in enumerate([(0.0, 0.0), (0.0, 0.1), (0.1, 0.0), (0.1, 0.1)]):
+        ok = i != 2
+        rows.append({"index": i, "values": {"robot.base[0]": x, "robot.base[1]": y},
+                     "f": 100.0 + i if ok else float("nan"), "t_k": 1.0 if ok else float("nan"),
+                     "verdict": "passed" if ok else "invalid", "peak_torque": [1.0, 2.0] if ok else [],
+                     "run_folder": f"runs/p{i:05d}" if ok else "", "fingerprint": "ab" * 32, "seed": i,
+                     "reason": "" if ok else "task.start: out of reach"})
+    return rows
+
+
+def test_the_outputs_read_back_and_the_map_marks_what_did_not_pass(tmp_path):
+    from types import SimpleNamespace
+
+    from workcycle.sim.outputs.sweep_table import write_outputs
+    from workcycle.sim.recording.sweep import sweep_map
+
+    spec = SimpleNamespace(name="grid", fields=("robot.base[0]", "robot.base[1]"))
+    files = write_outputs(tmp_path, spec, _rows())
+    assert set(files) == {"table", "heatmap", "recording"}
+    table = pq.read_table(files["table"])
+    assert table.column_names == ["index", "robot.base[0]", "robot.base[1]", "f", "t_k", "verdict", "peak_torque",
+                                  "run_folder", "fingerprint", "seed", "reason"]
+    assert table.column("verdict").to_pylist() == ["passed", "passed", "invalid", "passed"]
+    m = sweep_map(spec.fields, _rows())
+    assert (m.x_field, m.y_field, m.best) == ("robot.base[0]", "robot.base[1]", 0)
+    assert m.passed.tolist() == [True, True, False, True] and m.step == (0.1, 0.1)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["heatmap.png", "results.parquet", "sweep.rrd"]
