@@ -330,3 +330,11 @@ def test_the_outputs_read_back_and_the_map_marks_what_did_not_pass(tmp_path):
     assert (m.x_field, m.y_field, m.best) == ("robot.base[0]", "robot.base[1]", 0)
     assert m.passed.tolist() == [True, True, False, True] and m.step == (0.1, 0.1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["heatmap.png", "results.parquet", "sweep.rrd"]
+
+
+def test_the_command_line_imports_dask_only_for_a_sweep():
+    probe = ("import sys\nimport workcycle.sim.app.cli as cli\n"
+             "assert cli.build_parser().parse_args(['sweep', 'x.toml']).command == 'sweep'\n"
+             "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))\n")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=_TIMEOUT)
+    assert (r.returncode, r.stdout) == (0, "[]\n"), r.stderr
