@@ -234,7 +234,7 @@ def sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None, workers: 
     """
     t0 = time.perf_counter()
     say = announce or (lambda _msg: None)
-    folder = sweep_folder(spec, out)
+    folder = sweep_folder(spec, Path(out).absolute())  # a worker elsewhere may have another cwd
     try:
         (folder / "points").mkdir(parents=True, exist_ok=True)
         (folder / "runs").mkdir(exist_ok=True)
