@@ -159,6 +159,14 @@ def write_outputs(folder: Path, spec, rows: Sequence[dict], *, plots: bool = Tru
 _HEAD = 10
 
 
+def _shown(path: Path) -> Path:
+    """A path as the summary shows it: relative to the current folder where it is inside it."""
+    try:
+        return Path(path).relative_to(Path.cwd())
+    except ValueError:
+        return Path(path)
+
+
 def format_sweep(spec, result) -> str:
     """The summary `workcycle sweep` prints: counts, the head of the table, the best point and
     the files (``result``: :class:`workcycle.sim.jobs.sweep.SweepResult`)."""
@@ -186,7 +194,7 @@ def format_sweep(spec, result) -> str:
     if best is not None:
         where = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in best["values"].items())
         lines.append(f"best: point {best['index']} ({where}): f = {best['f']:.2f}, t_k = {best['t_k']:.3f} s, "
-                     f"run folder {result.folder / best['run_folder']}")
+                     f"run folder {_shown(result.folder / best['run_folder'])}")
     else:
         lines.append("best: no point passed")
     if result.dashboard:
@@ -194,6 +202,6 @@ def format_sweep(spec, result) -> str:
     names = {"table": "table:    ", "heatmap": "heat map: ", "recording": "recording:"}
     for key, label in names.items():
         if key in result.files:
-            lines.append(f"{label} {result.files[key]}"
-                         + (f"   (open with: rerun {result.files[key]})" if key == "recording" else ""))
+            shown = _shown(result.files[key])
+            lines.append(f"{label} {shown}" + (f"   (open with: rerun {shown})" if key == "recording" else ""))
     return "\n".join(lines)
