@@ -146,7 +146,8 @@ def test_paper_file_is_the_schema_defaults():
     for section in FIELDS:
         if section in ("", "task"):
             continue
-        want = {k: v for k, v in defaults(section).items() if k not in ("mjcf", "site")}
+        # (robot.base at its default, the origin, is left out of the resolved table)
+        want = {k: v for k, v in defaults(section).items() if k not in ("mjcf", "site", "base")}
         want = {k: ([v] * 3 if FIELDS[section][k].kind == "joints" and not isinstance(v, list) else v)
                 for k, v in want.items()}
         if section == "motion":
