@@ -274,13 +274,19 @@ def test_a_worker_loads_the_kernels_the_sweep_warmed(tmp_path):
 
     tasks, _ = plan(load_spec(_spec(tmp_path)), tmp_path)
     warm_up(tasks[0])
-    probe = (
-        "import pickle, sys\n"
+    probe = (  # every numba dispatcher of the kernels' modules: how many loaded, how many compiled
+        "import pickle, pkgutil, importlib, sys\n"
         "from workcycle.sim.jobs.sweep import warm_up\n"
-        "from workcycle.optimizer.kernels import kernel\n"
+        "import workcycle.optimizer.kernels as k\n"
         "warm_up(pickle.loads(sys.stdin.buffer.read()))\n"
-        "st = kernel.evaluate_swarm.stats\n"
-        "print(sum(st.cache_hits.values()), sum(st.cache_misses.values()))\n")
+        "hits = misses = 0\n"
+        "for m in pkgutil.iter_modules(k.__path__):\n"
+        "    mod = importlib.import_module(f'{k.__name__}.{m.name}')\n"
+        "    for d in vars(mod).values():\n"
+        "        st = getattr(d, 'stats', None)\n"
+        "        if st is not None and hasattr(st, 'cache_hits'):\n"
+        "            hits += sum(st.cache_hits.values()); misses += sum(st.cache_misses.values())\n"
+        "print(hits, misses)\n")
     import pickle
 
     r = subprocess.run([sys.executable, "-c", probe], input=pickle.dumps(tasks[0]), capture_output=True,
