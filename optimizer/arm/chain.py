@@ -23,6 +23,7 @@ import numpy as np
 
 from workcycle.optimizer.arm import chain_rnea
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.values import frozen
 
 __all__ = [
     "Chain",
@@ -58,16 +59,6 @@ def quat_to_matrix(quat) -> np.ndarray:
             [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
     return np.moveaxis(np.array(rows), (0, 1), (-2, -1))
-
-
-def _frozen(name: str, value, shape: tuple) -> np.ndarray:
-    a = np.array(value, dtype=float)  # a copy: the caller's array may change later
-    if a.shape != shape:
-        raise InputError(name, f"expected shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(name, "values must be finite")
-    a.flags.writeable = False
-    return a
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -107,7 +98,7 @@ class Chain:
         fields = {"pos": (n, 3), "quat": (n, 4), "axis": (n, 3), "anchor": (n, 3), "mass": (n,),
                   "com": (n, 3), "inertia": (n, 3, 3), "gravity": (3,), "site": (3,)}
         for name, shape in fields.items():
-            object.__setattr__(self, name, _frozen(name, getattr(self, name), shape))
+            object.__setattr__(self, name, frozen(name, getattr(self, name), shape))
         for name in ("axis", "quat"):
             norm = np.linalg.norm(getattr(self, name), axis=-1)
             bad = np.flatnonzero(np.abs(norm - 1.0) > UNIT_NORM_TOL)

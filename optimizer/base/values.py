@@ -1,6 +1,7 @@
 """Small helpers every layer shares for values and their messages: a message on one line
 (:func:`one_line`), a vector as an error message shows it (:func:`fmt_numbers`), and a per-joint
-value checked and fitted to an arm of n joints (:func:`per_joint`).
+value checked and fitted to an arm of n joints (:func:`per_joint`), and an array field's
+read-only copy (:func:`frozen`).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import numpy as np
 
 from workcycle.optimizer.base.errors import InputError
 
-__all__ = ["fmt_numbers", "one_line", "per_joint"]
+__all__ = ["fmt_numbers", "frozen", "one_line", "per_joint"]
 
 
 def one_line(text) -> str:
@@ -55,5 +56,21 @@ def per_joint(name: str, value, n: int, *, lo: float = -math.inf, hi: float = ma
             rng = f"{op} {lo:g}" if math.isfinite(lo) else ""
         what = "finite values" + (f" {rng}" if rng else "") + (" (or inf)" if allow_inf else "")
         raise InputError(name, f"expected {what}, got {fmt_numbers(a)}")
+    a.flags.writeable = False
+    return a
+
+
+def frozen(name: str, value, shape: tuple, dtype=float) -> np.ndarray:
+    """A read-only copy of an array field (the caller's array may change later), of the given
+    shape and finite.
+
+    Raises:
+      InputError: ``name``, on another shape or a value that is not finite.
+    """
+    a = np.array(value, dtype=dtype)
+    if a.shape != tuple(shape):
+        raise InputError(name, f"expected shape {tuple(shape)}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(name, "values must be finite")
     a.flags.writeable = False
     return a

@@ -33,19 +33,11 @@ import numpy as np
 from workcycle.optimizer.arm.chain import Chain
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import mjcf_files
-from workcycle.optimizer.base.values import one_line
+from workcycle.optimizer.base.values import frozen, one_line
 from workcycle.optimizer.config.schema import in_range
 from workcycle.sim.plant.chain_model import chain_from_model, chain_joints
 
 __all__ = ["Robot", "load_spec", "read_robot", "robot_from_model", "same_robot"]
-
-
-def _frozen(name: str, value, n: int, dtype=float) -> np.ndarray:
-    a = np.array(value, dtype=dtype)  # a copy: the caller's array may change later
-    if a.shape != (n,):
-        raise InputError(name, f"expected shape ({n},), got {a.shape}")
-    a.flags.writeable = False
-    return a
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -75,9 +67,9 @@ class Robot:
         if not isinstance(self.chain, Chain):
             raise InputError("chain", f"expected a Chain, got {type(self.chain).__name__}")
         n = self.chain.n
-        object.__setattr__(self, "torque_limit", _frozen("torque_limit", self.torque_limit, n))
-        object.__setattr__(self, "actuator_ids", _frozen("actuator_ids", self.actuator_ids, n, int))
-        object.__setattr__(self, "gear", _frozen("gear", self.gear, n))
+        object.__setattr__(self, "torque_limit", frozen("torque_limit", self.torque_limit, (n,)))
+        object.__setattr__(self, "actuator_ids", frozen("actuator_ids", self.actuator_ids, (n,), int))
+        object.__setattr__(self, "gear", frozen("gear", self.gear, (n,)))
         names = tuple(str(s) for s in self.joint_names)
         if len(names) != n:
             raise InputError("joint_names", f"expected {n} names, got {len(names)}")
