@@ -21,7 +21,6 @@ import numba
 import numpy as np
 
 from workcycle.optimizer.arm.backend import kernel_plant
-from workcycle.optimizer.arm.params import dynamics_coefficients
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.kernels import chain as chain_kernel
 from workcycle.optimizer.kernels import closed_form
@@ -32,6 +31,7 @@ from workcycle.sim.plant.chain_model import chain_from_model
 
 P = 500
 UR5E_START = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])
+UR5E_START.setflags(write=False)  # as Problem passes q_start
 UR5E_END = np.array([1.5, -1.0, 1.0, -2.0, -1.2, 0.8])
 UR5E_LIMITS = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])  # N·m
 UR5E_PAYLOAD = 3.0  # kg
@@ -49,7 +49,7 @@ def paper_case(rng):
     x = np.ascontiguousarray(lo + (hi - lo) * rng.random((P, 6)))
     ta, tz = (np.ascontiguousarray(a) for a in pr.shape_of(x))
     out = [np.empty((P, 3)) for _ in range(4)]
-    plant = (dynamics_coefficients(pr.arm), np.zeros((0, 8)), np.zeros((3, 0)))
+    plant = kernel_plant(pr.arm, pr.uncertainty, pr.box_rows)  # as Problem passes it
     args = (x, pr.q_start, pr.path, ta, tz, pr.models, plant, float(pr.dt), float(pr.horizon),
             (1 - REFINE_MARGIN) * pr.effective_torque_limit, *out)
     end = np.array([closed_form.cycle_end(x[i], pr.path, ta[i], tz[i], pr.models) for i in range(P)])
@@ -65,6 +65,7 @@ def ur5e_case(rng):
     x = np.ascontiguousarray(np.concatenate([rng.uniform(0.5, np.pi, (P, n)), rng.uniform(0.0, 2.0, (P, n))], axis=1))
     ta, tz = np.full((P, n), 0.05), np.full((P, n), 0.1)
     models = np.full(n, SCURVE, dtype=np.int64)
+    models.setflags(write=False)  # read-only, as Problem passes it (the flag is part of the signature)
     out = [np.empty((P, n)) for _ in range(4)]
     args = (x, UR5E_START, s, ta, tz, models, arrays, UR5E_DT, UR5E_HORIZON, (1 - REFINE_MARGIN) * UR5E_LIMITS, *out)
     end = np.array([chain_kernel.cycle_end(x[i], s, ta[i], tz[i], models) for i in range(P)])
