@@ -37,11 +37,13 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workcycle.optimizer.problem.objective import Problem
-from workcycle.optimizer.scenario.loader import Scenario
+if TYPE_CHECKING:  # annotations only: the front's constants load without the kernels
+    from workcycle.optimizer.problem.objective import Problem
+    from workcycle.optimizer.scenario.loader import Scenario
 
 __all__ = ["POINTS", "LOW_MARGIN", "HIGH_MARGIN", "POINT_EVALUATIONS", "STOP_AFTER_INFEASIBLE",
            "F_RESOLUTION", "T_RESOLUTION", "Found", "SweepCap", "shortest_cycle", "sweep_range",

@@ -1,12 +1,14 @@
 """The default search: independent runs of a feasibility-first swarm, each followed by a CMA-ES
-polish (:mod:`workcycle.optimizer.search.cma_polish`), until the best stops improving or the budget
-is spent.
+polish (:mod:`workcycle.optimizer.search.cma_polish`), until a later run confirms the best basin,
+the best stops improving or the budget is spent.
 
 The swarm follows Deb's rules (feasible beats infeasible, less violation beats more, then
 lower f) and keeps its positions in the box. The landscape of a work cycle has several nearby
 basins (which joint's peak meets its limit, and when), and one short run does not always land
-in the best of them; independent runs make missing it unlikely, and a run that no longer
-improves the best ends the search. ``benchmarks/bench_search.py`` measures how often a seed
+in the best of them; independent runs make missing it unlikely. A later run that ends in the
+best point's basin again (its own best within ``tolerance`` of the best f, without improving
+it) confirms that basin and ends the search; runs that neither improve nor confirm end it after
+``patience`` of them. ``benchmarks/bench_search.py`` measures how often a seed
 reaches the target.
 """
 
@@ -39,7 +41,8 @@ __all__ = ["DefaultSettings", "default_pso"]
 @dataclasses.dataclass(frozen=True)
 class DefaultSettings:
     """Parameters of the default search: independent runs, each a short feasibility-first swarm
-    followed by a CMA-ES polish, until the budget is spent or the best stops improving.
+    followed by a CMA-ES polish, until a run confirms the best basin, the best stops improving
+    or the budget is spent.
 
     Attributes:
       particles: swarm size of each run.
@@ -49,7 +52,10 @@ class DefaultSettings:
       swarm_fraction: share of a run's budget spent by its swarm; the rest polishes.
       patience: stop after this many consecutive runs that do not improve the best by more
         than ``tolerance`` (relative).
-      tolerance: relative improvement of f that counts.
+      tolerance: relative improvement of f that counts, and the relative distance in f within
+        which a run's own feasible best counts as the best point's basin found again.
+      confirmations: stop once this many runs since the best was last improved have found its
+        basin again (0: never; then only patience and the budget stop the search).
       chi, inertia, c1, c2: velocity update, the paper's (the scenario's [search] defaults).
       step_fraction: V_max as a fraction of the box width per dimension.
       polish_sigma: initial CMA-ES step, as a fraction of the box width.
@@ -63,6 +69,7 @@ class DefaultSettings:
     swarm_fraction: float = 0.5
     patience: int = 5
     tolerance: float = 1e-4
+    confirmations: int = 1
     chi: float = default("search", "chi")
     inertia: float = default("search", "inertia")
     c1: float = default("search", "c1")
@@ -87,6 +94,7 @@ class _Counter:
         self.iteration = 0
         self.history: list[IterLog] = []
         self.best = None  # (x, f, sigma, violation)
+        self.run_best = None  # (f, violation) of the current run's best
 
     def __call__(self, x):
         """((n,) f, (n, m) sigma, (n,) scaled violation) of (n, d) points x."""
@@ -97,6 +105,9 @@ class _Counter:
         if self.best is None or better(f[i:i + 1], v[i:i + 1], np.array([self.best[1]]),
                                        np.array([self.best[3]]))[0]:
             self.best = (x[i].copy(), float(f[i]), sg[i].copy(), float(v[i]))
+        if self.run_best is None or better(f[i:i + 1], v[i:i + 1], np.array([self.run_best[0]]),
+                                           np.array([self.run_best[1]]))[0]:
+            self.run_best = (float(f[i]), float(v[i]))
         return f, sg, v
 
     def ranked(self, x):
@@ -142,6 +153,13 @@ def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init
     return pb_x[g].copy()
 
 
+def _same_basin(run_best, best, tolerance: float) -> bool:
+    """Whether a run's own best (f, violation) is feasible and within ``tolerance`` (relative)
+    of the search's feasible best (x, f, sigma, violation) in f."""
+    return (run_best is not None and run_best[1] == 0.0 and best[3] == 0.0
+            and abs(run_best[0] - best[1]) <= tolerance * abs(best[1]))
+
+
 def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
                 settings: DefaultSettings = DefaultSettings(),
                 init: np.ndarray | None = None,
@@ -168,6 +186,7 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
     scale = None if s.violation_scale is None else np.asarray(s.violation_scale, dtype=float)
     run = _Counter(evaluate, scale, callback, s.iterations)
     stale = 0
+    confirmed = 0
     status = Status.EVALUATIONS
     while True:
         left = s.max_evaluations - run.evals
@@ -178,6 +197,7 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
             status = Status.ITERATIONS
             break
         before = run.best
+        run.run_best = None
         budget = min(s.run_evaluations, left)
         try:
             start = _swarm_run(run, lo, hi, rng, s, int(budget * s.swarm_fraction), init)
@@ -190,11 +210,17 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
             run.best[3] < before[3] or before[1] - run.best[1] > s.tolerance * abs(before[1])
         ):
             stale += 1
+            if _same_basin(run.run_best, run.best, s.tolerance):
+                confirmed += 1
+                if confirmed >= s.confirmations > 0:
+                    status = Status.CONFIRMED
+                    break
             if stale >= s.patience:
                 status = Status.STAGNATION
                 break
         else:
             stale = 0
+            confirmed = 0
     x, f, sg, _ = run.best
     return PSOResult(x, f, sg, bool(np.all(sg <= 0)), run.evals, run.iteration, status,
                      tuple(run.history), "default")

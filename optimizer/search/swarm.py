@@ -47,6 +47,7 @@ class Status(enum.Enum):
     ITERATIONS = "reached the iteration limit"
     EVALUATIONS = "reached the evaluation budget"
     STAGNATION = "the best point stopped improving"
+    CONFIRMED = "an independent run found the best point's basin again"
 
     @property
     def message(self) -> str:

@@ -31,6 +31,7 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.config.paper import PAPER_X
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.optimize import slack_map, synchronised_seeds
+from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE
 from workcycle.sim.plant.model import Plant, without_contacts
 from workcycle.sim.validate.replay import plan_times
 
@@ -50,14 +51,6 @@ def default_x(scenario) -> np.ndarray:
     return slack_map(pr)(synchronised_seeds(pr, 3)[:1])[0]
 
 
-#: Default tolerance on torques [N·m]: both sides are exact, so only round-off separates them.
-TORQUE_TOLERANCE = 1e-9
-#: Default tolerance on mass-matrix entries [kg·m²], round-off as well.
-MASS_TOLERANCE = 1e-12
-#: A joint whose largest difference exceeds the absolute tolerance still agrees when that is
-#: within this fraction of its largest magnitude: round-off of torques of 100 N·m and more,
-#: summed over a chain of many bodies, reaches 1e-9 N·m; 1e-12 is a few thousand ulps.
-RELATIVE_TOLERANCE = 1e-12
 
 #: Ranges of the random states: |q̇| <= this [rad/s] (beyond the 1.15 rad/s limit)...
 _QD_RANGE = 3.0

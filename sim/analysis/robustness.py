@@ -26,18 +26,19 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workcycle.optimizer.arm import backend as arms
 from workcycle.optimizer.arm import dynamics
 from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
-from workcycle.optimizer.scenario.loader import Scenario
-from workcycle.sim.plant.model import Plant
-from workcycle.sim.validate.checks import ValidationReport, validate
-from workcycle.sim.validate.replay import plan
+
+if TYPE_CHECKING:  # the replays load MuJoCo and the kernels numba: only where they run (below)
+    from workcycle.optimizer.scenario.loader import Scenario
+    from workcycle.sim.plant.model import Plant
+    from workcycle.sim.validate.checks import ValidationReport
 
 __all__ = ["DERIVED_MARGIN", "PerturbationRanges", "RobustnessReport", "box_plants", "perturbed_thresholds",
            "robustness", "scenario_box"]
@@ -135,6 +136,9 @@ def perturbed_thresholds(scenario: Scenario, x, box: Uncertainty) -> tuple[float
     at t_k, r_j the distance from joint j to the end effector at B. Neither is below the
     nominal plant's threshold.
     """
+    from workcycle.optimizer.arm import backend as arms
+    from workcycle.sim.validate.replay import plan
+
     vs, us, pr = scenario.validation, scenario.uncertainty, scenario.problem
     p = plan(scenario, x)
     rows = box.coefficient_rows(pr.arm) if isinstance(pr.arm, ArmParams) else np.zeros((0, 8))
@@ -221,6 +225,9 @@ def robustness(scenario: Scenario, x, n: int | None = None, seed: int = 0, range
     The box is the scenario's [uncertainty], or ``ranges`` where given or where the scenario
     has none (see :func:`scenario_box`).
     """
+    from workcycle.sim.plant.model import Plant
+    from workcycle.sim.validate.checks import validate
+
     box = scenario_box(scenario, ranges)
     nominal = Plant(scenario.problem.arm, mjcf=scenario.mjcf, site=scenario.site)
     count = scenario.uncertainty.plants if n is None else n

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import errno
+import importlib.util
 import math
 import os
 import signal
@@ -30,18 +31,38 @@ from pathlib import Path
 
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import x_form
-from workcycle.optimizer.scenario.loader import ASSETS, SEED_MAX, shipped_scenarios
+from workcycle.optimizer.config.schema import SEED_MAX
 from workcycle.optimizer.search.pareto import POINTS
-from workcycle.sim.analysis.regress import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
-from workcycle.sim.analysis.robustness import PerturbationRanges, robustness
-from workcycle.sim.jobs import commands as jobs
-from workcycle.sim.jobs import pareto as pareto_job
-from workcycle.sim.jobs import pipeline
-from workcycle.sim.outputs import text
-from workcycle.sim.outputs.jsonio import dumps
+from workcycle.sim.analysis.robustness import PerturbationRanges
+from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE
 from workcycle.sim.outputs.rundir import OutputError, remove_staging
-from workcycle.sim.outputs.validation_text import format_regression, format_robustness, format_validation
-from workcycle.sim.validate.checks import validate
+
+
+def _lazy(name: str):
+    """The module ``name``, executed on first use of one of its attributes (importlib's
+    LazyLoader): the commands load numba, MuJoCo and Rerun only where they use them, and
+    ``workcycle --help`` none of them."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.find_spec(name)
+    spec.loader = importlib.util.LazyLoader(spec.loader)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+jobs = _lazy("workcycle.sim.jobs.commands")
+pareto_job = _lazy("workcycle.sim.jobs.pareto")
+pipeline = _lazy("workcycle.sim.jobs.pipeline")
+text = _lazy("workcycle.sim.outputs.text")
+
+
+def dumps(obj) -> str:
+    """:func:`workcycle.sim.outputs.jsonio.dumps`, loaded when first called."""
+    from workcycle.sim.outputs.jsonio import dumps
+
+    return dumps(obj)
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 3, 70, 130
 
@@ -70,6 +91,8 @@ def _flag(args, field: str) -> str:
 # -- the commands -----------------------------------------------------------------------------
 def cmd_scenarios(args) -> int:
     """List the shipped scenarios: the names `workcycle run NAME` takes."""
+    from workcycle.optimizer.scenario.loader import ASSETS, shipped_scenarios
+
     rows = [{"name": name, "description": jobs.load_scenario(path).description, "path": path}
             for name, path in shipped_scenarios().items()]
     if args.json:
@@ -102,6 +125,9 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_regress(args) -> int:
+    from workcycle.sim.analysis.regress import default_x, regress
+    from workcycle.sim.outputs.validation_text import format_regression
+
     sc = jobs.load_scenario(args.scenario)
     x = jobs.parse_x(args.x, sc.problem.x_names) if args.x is not None else default_x(sc)
     r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
@@ -111,6 +137,10 @@ def cmd_regress(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from workcycle.sim.analysis.robustness import robustness
+    from workcycle.sim.outputs.validation_text import format_robustness, format_validation
+    from workcycle.sim.validate.checks import validate
+
     sc = jobs.load_scenario(args.scenario)
     if args.x is not None:
         x = jobs.parse_x(args.x, sc.problem.x_names)

@@ -29,7 +29,6 @@ import shutil
 import tomllib
 import warnings
 import xml.etree.ElementTree as ET
-from importlib import metadata
 from pathlib import Path
 
 from workcycle.optimizer.base.errors import InputError
@@ -106,6 +105,8 @@ STAGING: set[Path] = set()
 
 def versions() -> dict:
     """The versions of python and of the packages a result depends on (None if missing)."""
+    from importlib import metadata  # only a run reads the versions (the import takes a while)
+
     out = {"python": platform.python_version()}
     for pkg in _PACKAGES:
         try:
