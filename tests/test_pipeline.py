@@ -38,7 +38,15 @@ def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
         assert key in doc
     assert set(doc["versions"]) >= {"python", "numpy", "mujoco", "rerun-sdk"}
     assert doc["paper"]["f"] == PAPER_F and not doc["paper"]["validation"]["passed"]
-    assert any(c["passed"] for c in doc["candidates"])
+    # the candidates are replayed cheapest first until one passes: it is the last replayed, and
+    # the run chooses it; those left are listed apart, never reported as replayed
+    passed = [c["passed"] for c in doc["candidates"]]
+    assert passed[-1] and not any(passed[:-1]) and doc["f"] == doc["candidates"][-1]["f"]
+    left = doc["not_replayed"]
+    assert [c["index"] for c in doc["candidates"] + left] == list(range(len(passed) + len(left)))
+    assert all("passed" not in c and c["f"] >= doc["f"] for c in left)
+    assert doc["search"]["status"] in ("confirmed", "stagnation", "evaluations")
+    assert doc["search"]["stop_reason"]
     # the resolved scenario reloads to the same problem
     again = loads((folder / "scenario.toml").read_text())
     assert pipeline.is_paper_problem(again.problem)

@@ -1,5 +1,6 @@
 """Both swarms on closed-form problems with known optima, and the search's contracts."""
 
+import dataclasses
 
 import numpy as np
 import pytest
@@ -168,12 +169,33 @@ def test_history_and_stop_reasons():
     assert r.status is Status.EVALUATIONS and r.evaluations <= 1000
     assert r.history[-1].evaluations == r.evaluations
     r = default_pso(sphere, *BOX5, np.random.default_rng(0),
-                    DefaultSettings(max_evaluations=10**6, run_evaluations=500, patience=2))
+                    DefaultSettings(max_evaluations=10**6, run_evaluations=500, patience=2, confirmations=0))
     assert r.status is Status.STAGNATION
     assert {h.phase for h in r.history} == {"swarm", "polish"}
     spreads = [h.spread for h in r.history if h.phase == "swarm"]
     assert spreads[0] > 0.2 and min(spreads) < spreads[0] / 5  # the swarm contracts
     assert Status.STAGNATION.message == "the best point stopped improving"
+
+
+def test_default_search_stops_once_a_run_confirms_the_basin():
+    # one basin, its minimum f = 1 (the tolerance is relative): the second run finds it again,
+    # and the search ends there
+    def shifted(x):
+        f, sigma = sphere(x)
+        return f + 1.0, sigma
+
+    s = DefaultSettings(max_evaluations=10**6, run_evaluations=500)
+    r = default_pso(shifted, *BOX5, np.random.default_rng(0), s)
+    assert r.status is Status.CONFIRMED and s.run_evaluations < r.evaluations <= 2 * s.run_evaluations
+    assert Status.CONFIRMED.message == "an independent run found the best point's basin again"
+    # without the rule the same runs go on until patience ends them, through the same first two
+    full = default_pso(shifted, *BOX5, np.random.default_rng(0), dataclasses.replace(s, confirmations=0))
+    assert full.status is Status.STAGNATION and full.evaluations > r.evaluations
+    same = full.history[len(r.history) - 1]
+    assert (same.evaluations, same.best_f) == (r.history[-1].evaluations, r.history[-1].best_f)
+    # a basin tolerance of 0 confirms nothing the polish does not reach to the last bit
+    none = default_pso(shifted, *BOX5, np.random.default_rng(0), dataclasses.replace(s, basin_tolerance=0.0))
+    assert none.status is not Status.CONFIRMED
 
 
 def test_feasibility_first_rule():

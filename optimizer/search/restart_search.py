@@ -5,11 +5,11 @@ the best stops improving or the budget is spent.
 The swarm follows Deb's rules (feasible beats infeasible, less violation beats more, then
 lower f) and keeps its positions in the box. The landscape of a work cycle has several nearby
 basins (which joint's peak meets its limit, and when), and one short run does not always land
-in the best of them; independent runs make missing it unlikely. A later run that ends in the
-best point's basin again (its own best within ``tolerance`` of the best f, without improving
-it) confirms that basin and ends the search; runs that neither improve nor confirm end it after
-``patience`` of them. ``benchmarks/bench_search.py`` measures how often a seed
-reaches the target.
+in the best of them; independent runs make missing it unlikely. A later run whose own best
+lands within ``basin_tolerance`` of the best f so far has found that basin again (a run's polish
+ends near its basin's bottom, not on it): the basin is confirmed and the search ends. Runs that
+neither improve the best nor confirm it end it after ``patience`` of them.
+``benchmarks/bench_search.py`` measures how often a seed reaches the target.
 """
 
 from __future__ import annotations
@@ -52,10 +52,11 @@ class DefaultSettings:
       swarm_fraction: share of a run's budget spent by its swarm; the rest polishes.
       patience: stop after this many consecutive runs that do not improve the best by more
         than ``tolerance`` (relative).
-      tolerance: relative improvement of f that counts, and the relative distance in f within
-        which a run's own feasible best counts as the best point's basin found again.
-      confirmations: stop once this many runs since the best was last improved have found its
-        basin again (0: never; then only patience and the budget stop the search).
+      tolerance: relative improvement of f that counts.
+      basin_tolerance: a run whose own feasible best is within this (relative) of the feasible
+        best before it, above or below, found the same basin.
+      confirmations: stop once this many runs in a row have found the best's basin again (0:
+        never; then only patience and the budget stop the search).
       chi, inertia, c1, c2: velocity update, the paper's (the scenario's [search] defaults).
       step_fraction: V_max as a fraction of the box width per dimension.
       polish_sigma: initial CMA-ES step, as a fraction of the box width.
@@ -69,6 +70,7 @@ class DefaultSettings:
     swarm_fraction: float = 0.5
     patience: int = 5
     tolerance: float = 1e-4
+    basin_tolerance: float = 1e-3
     confirmations: int = 1
     chi: float = default("search", "chi")
     inertia: float = default("search", "inertia")
@@ -155,7 +157,7 @@ def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init
 
 def _same_basin(run_best, best, tolerance: float) -> bool:
     """Whether a run's own best (f, violation) is feasible and within ``tolerance`` (relative)
-    of the search's feasible best (x, f, sigma, violation) in f."""
+    of a feasible best (x, f, sigma, violation) in f, above or below."""
     return (run_best is not None and run_best[1] == 0.0 and best[3] == 0.0
             and abs(run_best[0] - best[1]) <= tolerance * abs(best[1]))
 
@@ -206,21 +208,22 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
         except _IterationLimit:
             status = Status.ITERATIONS
             break
+        if before is not None and _same_basin(run.run_best, before, s.basin_tolerance):
+            confirmed += 1
+            if confirmed >= s.confirmations > 0:
+                status = Status.CONFIRMED
+                break
+        else:
+            confirmed = 0
         if before is not None and not (
             run.best[3] < before[3] or before[1] - run.best[1] > s.tolerance * abs(before[1])
         ):
             stale += 1
-            if _same_basin(run.run_best, run.best, s.tolerance):
-                confirmed += 1
-                if confirmed >= s.confirmations > 0:
-                    status = Status.CONFIRMED
-                    break
             if stale >= s.patience:
                 status = Status.STAGNATION
                 break
         else:
             stale = 0
-            confirmed = 0
     x, f, sg, _ = run.best
     return PSOResult(x, f, sg, bool(np.all(sg <= 0)), run.evals, run.iteration, status,
                      tuple(run.history), "default")

@@ -1,11 +1,11 @@
 """`workcycle run`: from a scenario to a verified cycle, written to a run folder.
 
-The run optimises, replays every candidate optimum in MuJoCo, picks the best candidate that
-passes validation and writes ``<out>/<UTC timestamp>-<scenario>-s<seed>/`` with
-``scenario.toml`` (the fully resolved scenario), ``result.json`` and ``recording.rrd``
-(and PNG figures with ``--plots``). The folder is assembled under a temporary name in the same
-parent and renamed when complete, so it exists whole or not at all, and an earlier run is never
-overwritten.
+The run optimises, replays the candidate optima in MuJoCo cheapest first until one passes
+(every one with a box of plants), picks the cheapest candidate that passes validation and
+writes ``<out>/<UTC timestamp>-<scenario>-s<seed>/`` with ``scenario.toml`` (the fully resolved
+scenario), ``result.json`` and ``recording.rrd`` (and PNG figures with ``--plots``). The folder
+is assembled under a temporary name in the same parent and renamed when complete, so it exists
+whole or not at all, and an earlier run is never overwritten.
 """
 
 from __future__ import annotations
@@ -107,12 +107,22 @@ def candidates_from_history(problem: Problem, history, k: int = TOP_K) -> list[n
     return chosen
 
 
-def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
+def _replay_candidates(sc: Scenario, xs, until_passed: bool) -> tuple[list[Candidate], list[dict]]:
+    """Replay the candidates xs, cheapest first; with ``until_passed``, stop after the first that
+    passes (the run chooses the cheapest passing one, so the rest cannot change the choice).
+
+    Returns:
+      The replayed candidates, and the rows (index, x, f, cycle_time, feasible) of those left.
+    """
     if not xs:
-        return []
+        return [], []
     ev = sc.problem.evaluate(np.array(xs), refine="all")
     out = []
     for i, x in enumerate(xs):
+        if until_passed and any(c.passed for c in out):
+            return out, [{"index": j, "x": np.array(xs[j]), "f": float(ev.f[j]),
+                          "cycle_time": float(ev.cycle_time[j]), "feasible": bool(ev.feasible[j])}
+                         for j in range(i, len(xs))]
         try:
             rep = validate(sc, x)
         except ValueError as e:  # a cycle the replay cannot run (e.g. one that never ends)
@@ -121,7 +131,7 @@ def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
             continue
         out.append(Candidate(i, np.array(x), float(ev.f[i]), float(ev.cycle_time[i]),
                              bool(ev.feasible[i]), bool(rep.passed), tuple(rep.reasons), rep))
-    return out
+    return out, []
 
 
 def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
@@ -153,7 +163,8 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
         # nothing feasible: replay the search's best anyway, so the failure can be inspected
         xs = [res.x]
     t0 = time.perf_counter()
-    cands = _replay_candidates(sc, xs)
+    # a box of plants chooses among every candidate (choose_robust); else the cheapest passing wins
+    cands, left = _replay_candidates(sc, xs, until_passed=sc.problem.uncertainty.empty)
     passing = [c for c in cands if c.passed]
     chosen = min(passing, key=lambda c: c.f) if passing else None
     robust, rb = None, None
@@ -195,6 +206,7 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
         "cycle_time": chosen.cycle_time if chosen else None,
         "validation": shown.report.to_dict() if shown else None,
         "candidates": [c.row() for c in cands],
+        "not_replayed": left,
         "search": {k: v for k, v in search_doc.items() if k != "history"},
         "history": search_doc["history"],
         "paper": paper,

@@ -97,7 +97,9 @@ def format_run(sc: Scenario, r) -> str:
     """The summary printed by `workcycle run`: candidates, the chosen cycle, its checks."""
     d = r.document
     lines = [f"scenario {sc.name}, seed {d['seed']}, algorithm {d['algorithm']}: "
-             f"{d['search']['evaluations']} evaluations, {len(r.candidates)} candidates replayed"]
+             f"{d['search']['evaluations']} evaluations, {len(r.candidates)} candidates replayed"
+             + (f" ({len(d['not_replayed'])} more not replayed: a cheaper one passed)"
+                if d.get("not_replayed") else "")]
     for c in r.candidates:
         verdict = "passed" if c.passed else "FAILED: " + "; ".join(c.reasons)
         lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
