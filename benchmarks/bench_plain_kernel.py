@@ -160,7 +160,7 @@ def main() -> None:
         npz = Path(tmp) / "swarms.npz"
         n = _record(npz)
         plain = [sys.executable, __file__, "--plain", str(npz)]
-        search = [sys.executable, "-m", "workcycle.sim.app.cli", "optimize", "--algorithm", "paper",
+        search = [str(Path(sys.executable).parent / "workcycle"), "optimize", "--algorithm", "paper",
                   "--particles", "500", "--iterations", "75", "--json"]
         _wall(plain), _wall(search)  # warm both compile caches
         runs = {"plain": [], "search": []}

@@ -1,10 +1,10 @@
 """The searches on the paper's scenario over 20 seeds: quality, evaluations to the target and
 wall time (issue 3). Run: python benchmarks/bench_search.py [--seeds N] [--algorithm A] [--free]
-(--free: the same scenario with the profile's shape free, issue 6, target f <= 3150).
+(--free: the same scenario with the profile's shape free, target f <= 3130).
 
 Prints, per algorithm, every seed's f, t_k, feasibility and evaluations, then min/median/max
-of f and t_k, how many seeds reach the quality target (feasible and f <= 4515), and the number
-of evaluations after which each seed's best first met the target.
+of f and t_k, how many seeds reach the quality target (feasible and f <= 4515), the number
+of evaluations after which each seed's best first met the target, and why the searches stopped.
 """
 
 import argparse
@@ -16,8 +16,8 @@ from workcycle.optimizer.scenario.loader import load, loads
 from workcycle.optimizer.search.optimize import optimize
 
 TARGET = 4515.0
-#: Issue 6: with the profile's shape free, f <= 3150 on at least 9 of 10 seeds.
-TARGET_FREE = 3150.0
+#: Issue 23: with the profile's shape free, f <= 3130 on 10 of 10 seeds (issue 6 asked 3150 on 9).
+TARGET_FREE = 3130.0
 
 
 def study(algorithm: str, seeds: int, free: bool = False) -> None:
@@ -35,10 +35,11 @@ def study(algorithm: str, seeds: int, free: bool = False) -> None:
         wall = time.perf_counter() - t0
         ev = pr.evaluate(r.x, refine="all")
         hit = next((h.evaluations for h in r.history if h.best_feasible and h.best_f <= TARGET), None)
-        rows.append((ev.f[0], ev.cycle_time[0], bool(ev.feasible[0]), r.evaluations, hit, wall))
+        rows.append((ev.f[0], ev.cycle_time[0], bool(ev.feasible[0]), r.evaluations, hit, wall,
+                     r.status.name.lower()))
         print(f"  {algorithm} seed {seed:2d}: f {ev.f[0]:9.2f}  t_k {ev.cycle_time[0]:.3f} s  "
               f"feasible {bool(ev.feasible[0])!s:5}  evaluations {r.evaluations:6d}  "
-              f"target after {hit if hit else '-':>6}  {wall:.2f} s", flush=True)
+              f"target after {hit if hit else '-':>6}  {wall:.2f} s  {rows[-1][6]}", flush=True)
     f = np.array([r[0] for r in rows])
     tk = np.array([r[1] for r in rows])
     ok = np.array([r[2] and r[0] <= TARGET for r in rows])
@@ -51,6 +52,9 @@ def study(algorithm: str, seeds: int, free: bool = False) -> None:
         print(f"{algorithm}: evaluations to reach the target min/median/max "
               f"{hits.min()} / {int(np.median(hits))} / {hits.max()}; "
               f"within 10 000: {np.sum(hits <= 10_000)} of {seeds}")
+    stops = [r[6] for r in rows]
+    print(f"{algorithm}: stopped by " + ", ".join(f"{k} {stops.count(k)}" for k in sorted(set(stops)))
+          + f"; evaluations median {int(np.median([r[3] for r in rows]))}")
     print(f"{algorithm}: wall time per search median {np.median(wall):.2f} s, max {wall.max():.2f} s")
 
 

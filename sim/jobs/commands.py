@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
@@ -143,6 +142,8 @@ def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iteratio
     With ``progress``, a bar on stderr follows the evaluations and is erased at the end (the
     search may stop before its budget).
     """
+    from tqdm import tqdm  # the bar: only a search draws one
+
     budget = sc.search.max_evaluations
     if algorithm == "paper":
         budget = min(budget, (particles or sc.search.particles) * (iterations or sc.search.iterations))
