@@ -97,7 +97,8 @@ def format_run(sc: Scenario, r) -> str:
     """The summary printed by `workcycle run`: candidates, the chosen cycle, its checks."""
     d = r.document
     lines = [f"scenario {sc.name}, seed {d['seed']}, algorithm {d['algorithm']}: "
-             f"{d['search']['evaluations']} evaluations, {len(r.candidates)} candidates replayed"
+             f"{d['search']['evaluations']} evaluations, {len(r.candidates)} "
+             f"candidate{'' if len(r.candidates) == 1 else 's'} replayed"
              + (f" ({len(d['not_replayed'])} more not replayed: a cheaper one passed)"
                 if d.get("not_replayed") else "")]
     for c in r.candidates:
