@@ -1,9 +1,9 @@
 """The ``workcycle`` program's entry point: a signal is one line and its exit status from the
 first moment.
 
-Importing the command line loads NumPy, numba, MuJoCo and Rerun, which takes a moment; an
-interrupt then would otherwise end in a KeyboardInterrupt traceback, and SIGTERM would end the
-process without a word. Until :mod:`cli` is loaded, both exit at once (nothing has been written
+Importing the command line loads NumPy (a command then loads numba, MuJoCo and Rerun where it
+uses them), which takes a moment; an interrupt then would otherwise end in a KeyboardInterrupt
+traceback, and SIGTERM would end the process without a word. Until :mod:`cli` is loaded, both exit at once (nothing has been written
 yet); from then on :func:`workcycle.sim.app.cli.main` handles them.
 """
 
