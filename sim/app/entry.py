@@ -3,8 +3,9 @@ first moment.
 
 Importing the command line loads NumPy (a command then loads numba, MuJoCo and Rerun where it
 uses them), which takes a moment; an interrupt then would otherwise end in a KeyboardInterrupt
-traceback, and SIGTERM would end the process without a word. Until :mod:`cli` is loaded, both exit at once (nothing has been written
-yet); from then on :func:`workcycle.sim.app.cli.main` handles them.
+traceback, and SIGTERM would end the process without a word. Until :mod:`cli` is loaded, both
+exit at once (nothing has been written yet); from then on :func:`workcycle.sim.app.cli.main`
+handles them.
 """
 
 from __future__ import annotations
