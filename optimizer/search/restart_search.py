@@ -1,13 +1,15 @@
 """The default search: independent runs of a feasibility-first swarm, each followed by a CMA-ES
-polish (:mod:`workcycle.optimizer.search.cma_polish`), until the best stops improving or the budget
-is spent.
+polish (:mod:`workcycle.optimizer.search.cma_polish`), until a later run confirms the best basin,
+the best stops improving or the budget is spent.
 
 The swarm follows Deb's rules (feasible beats infeasible, less violation beats more, then
 lower f) and keeps its positions in the box. The landscape of a work cycle has several nearby
 basins (which joint's peak meets its limit, and when), and one short run does not always land
-in the best of them; independent runs make missing it unlikely, and a run that no longer
-improves the best ends the search. ``benchmarks/bench_search.py`` measures how often a seed
-reaches the target.
+in the best of them; independent runs make missing it unlikely. A later run whose own best
+lands within ``basin_tolerance`` of the best f so far has found that basin again (a run's polish
+ends near its basin's bottom, not on it): the basin is confirmed and the search ends. Runs that
+neither improve the best nor confirm it end it after ``patience`` of them.
+``benchmarks/bench_search.py`` measures how often a seed reaches the target.
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ __all__ = ["DefaultSettings", "default_pso"]
 @dataclasses.dataclass(frozen=True)
 class DefaultSettings:
     """Parameters of the default search: independent runs, each a short feasibility-first swarm
-    followed by a CMA-ES polish, until the budget is spent or the best stops improving.
+    followed by a CMA-ES polish, until a run confirms the best basin, the best stops improving
+    or the budget is spent.
 
     Attributes:
       particles: swarm size of each run.
@@ -50,6 +53,10 @@ class DefaultSettings:
       patience: stop after this many consecutive runs that do not improve the best by more
         than ``tolerance`` (relative).
       tolerance: relative improvement of f that counts.
+      basin_tolerance: a run whose own feasible best is within this (relative) of the feasible
+        best before it, above or below, found the same basin.
+      confirmations: stop once this many runs in a row have found the best's basin again (0:
+        never; then only patience and the budget stop the search).
       chi, inertia, c1, c2: velocity update, the paper's (the scenario's [search] defaults).
       step_fraction: V_max as a fraction of the box width per dimension.
       polish_sigma: initial CMA-ES step, as a fraction of the box width.
@@ -63,6 +70,8 @@ class DefaultSettings:
     swarm_fraction: float = 0.5
     patience: int = 5
     tolerance: float = 1e-4
+    basin_tolerance: float = 1e-3
+    confirmations: int = 1
     chi: float = default("search", "chi")
     inertia: float = default("search", "inertia")
     c1: float = default("search", "c1")
@@ -87,6 +96,7 @@ class _Counter:
         self.iteration = 0
         self.history: list[IterLog] = []
         self.best = None  # (x, f, sigma, violation)
+        self.run_best = None  # (f, violation) of the current run's best
 
     def __call__(self, x):
         """((n,) f, (n, m) sigma, (n,) scaled violation) of (n, d) points x."""
@@ -97,6 +107,9 @@ class _Counter:
         if self.best is None or better(f[i:i + 1], v[i:i + 1], np.array([self.best[1]]),
                                        np.array([self.best[3]]))[0]:
             self.best = (x[i].copy(), float(f[i]), sg[i].copy(), float(v[i]))
+        if self.run_best is None or better(f[i:i + 1], v[i:i + 1], np.array([self.run_best[0]]),
+                                           np.array([self.run_best[1]]))[0]:
+            self.run_best = (float(f[i]), float(v[i]))
         return f, sg, v
 
     def ranked(self, x):
@@ -142,6 +155,13 @@ def _swarm_run(run: _Counter, lo, hi, rng, s: DefaultSettings, budget: int, init
     return pb_x[g].copy()
 
 
+def _same_basin(run_best, best, tolerance: float) -> bool:
+    """Whether a run's own best (f, violation) is feasible and within ``tolerance`` (relative)
+    of a feasible best (x, f, sigma, violation) in f, above or below."""
+    return (run_best is not None and run_best[1] == 0.0 and best[3] == 0.0
+            and abs(run_best[0] - best[1]) <= tolerance * abs(best[1]))
+
+
 def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
                 settings: DefaultSettings = DefaultSettings(),
                 init: np.ndarray | None = None,
@@ -168,6 +188,7 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
     scale = None if s.violation_scale is None else np.asarray(s.violation_scale, dtype=float)
     run = _Counter(evaluate, scale, callback, s.iterations)
     stale = 0
+    confirmed = 0
     status = Status.EVALUATIONS
     while True:
         left = s.max_evaluations - run.evals
@@ -178,6 +199,7 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
             status = Status.ITERATIONS
             break
         before = run.best
+        run.run_best = None
         budget = min(s.run_evaluations, left)
         try:
             start = _swarm_run(run, lo, hi, rng, s, int(budget * s.swarm_fraction), init)
@@ -186,6 +208,13 @@ def default_pso(evaluate: Objective, lo, hi, rng: np.random.Generator,
         except _IterationLimit:
             status = Status.ITERATIONS
             break
+        if before is not None and _same_basin(run.run_best, before, s.basin_tolerance):
+            confirmed += 1
+            if confirmed >= s.confirmations > 0:
+                status = Status.CONFIRMED
+                break
+        else:
+            confirmed = 0
         if before is not None and not (
             run.best[3] < before[3] or before[1] - run.best[1] > s.tolerance * abs(before[1])
         ):
