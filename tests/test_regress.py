@@ -115,3 +115,68 @@ def test_cli_regress_json_and_exit_codes(capsys):
 def test_cli_regress_bad_input(capsys, argv, message):
     assert main(argv) == 2
     assert capsys.readouterr().err == message
+
+
+# --- real arms (issue 19): states inside the ranges, limits and contacts left out, dry friction ---
+
+@pytest.fixture(scope="module")
+def ur5e():
+    from workcycle.sim.plant.robot import READER
+    return load("ur5e", reader=READER)
+
+
+def test_random_states_lie_inside_the_joint_ranges():
+    lo = np.array([-0.1, -2.0, 0.5, -np.pi])
+    hi = np.array([0.2, -1.0, 0.6, np.pi])
+    q, _, _ = random_states(500, seed=4, joints=4, lo=lo, hi=hi)
+    assert np.all(q >= lo) and np.all(q < hi)
+    # Each range is covered, not only its middle.
+    assert np.all(q.min(axis=0) < lo + 0.05 * (hi - lo)) and np.all(q.max(axis=0) > hi - 0.05 * (hi - lo))
+
+
+def test_limit_forces_are_left_out_of_mujocos_inverse(ur5e):
+    """States beyond narrow ranges: with the limit constraints on, mj_inverse adds their forces
+    (the comparison would fail); regress's side has them disabled and agrees to round-off."""
+    import mujoco
+
+    from workcycle.sim.analysis.regress import mujoco_terms
+    from workcycle.sim.plant.model import Plant
+    pr = ur5e.problem
+    model = Plant(pr.arm, mjcf=ur5e.mjcf, site=ur5e.site).build(pr.torque_limit, 0.001)
+    model.jnt_range[:] = [-0.01, 0.01]
+    model.jnt_limited[:] = 1
+    q, qd, qdd = random_states(40, seed=2, joints=6)  # in [−π, π), nearly all beyond the ranges
+    out = compare_all(pr.arm, model, q, qd, qdd, _TORQUE_TOLERANCE, _MASS_TOLERANCE)
+    assert out["torque"].passed and out["friction"].passed
+    d = mujoco.MjData(model)
+    d.qpos[:], d.qvel[:], d.qacc[:] = q[0], qd[0], qdd[0]
+    mujoco.mj_inverse(model, d)  # the model as the replay has it: limits on
+    assert np.max(np.abs(d.qfrc_inverse - mujoco_terms(model, q[:1], qd[:1], qdd[:1])["torque"][0])) > 1.0
+
+
+def test_dry_friction_is_compared_in_mujocos_form(ur5e):
+    """A plant with frictionloss: the friction row matches MuJoCo's soft law to round-off, also at
+    slow states where it is below the Coulomb bound; a wrong analytic friction fails it."""
+    from workcycle.sim.analysis.regress import mujoco_terms
+    from workcycle.sim.plant.model import Plant
+    pr = ur5e.problem
+    fl = np.array([2.0, 3.0, 1.5, 0.5, 0.4, 0.3])
+    model = Plant(pr.arm, frictionloss=fl, mjcf=ur5e.mjcf, site=ur5e.site).build(pr.torque_limit, 0.001)
+    q, qd, qdd = random_states(200, seed=5, joints=6)
+    qd[:100] *= 1e-4  # slow: MuJoCo's friction is below the bound there
+    qdd[:100] *= 1e-3
+    below = np.abs(mujoco_terms(model, q, qd, qdd)["friction"]) < fl - 1e-6
+    assert below.sum() > 50
+    out = compare_all(pr.arm, model, q, qd, qdd, _TORQUE_TOLERANCE, _MASS_TOLERANCE, frictionloss=fl)
+    assert out["friction"].passed and out["friction"].max_abs.max() <= _TORQUE_TOLERANCE
+    assert out["torque"].passed
+    wrong = compare_all(pr.arm, model, q, qd, qdd, _TORQUE_TOLERANCE, _MASS_TOLERANCE, frictionloss=fl * 1.001)
+    assert not wrong["friction"].passed
+
+
+def test_report_says_what_it_leaves_out(ur5e, capsys):
+    from workcycle.sim.analysis.regress import default_x
+    r = regress(ur5e, default_x(ur5e), samples=20)
+    assert r.passed
+    assert any("joint-limit and contact forces" in s for s in r.left_out)
+    assert r.to_dict()["left_out"] == list(r.left_out)

@@ -81,5 +81,6 @@ def format_regression(r: RegressionReport) -> str:
             lines.append(f"  {c.name:<12} [{c.unit:>5}]  {abs_}   {rel}   {flag}")
     lines.append(f"max_abs_error = {r.max_abs_error:.3e} N·m (tolerance {r.tolerance:g}), "
                  f"mass matrix {r.max_mass_matrix_error:.3e} kg·m² (tolerance {r.mass_tolerance:g})")
+    lines.extend(f"note: {why}" for why in r.left_out)
     lines.append("verdict: " + ("passed" if r.passed else "FAILED"))
     return "\n".join(lines)
