@@ -157,3 +157,29 @@ def test_bad_arguments(ur5e, args, words):
     assert e.value.field == "task.start" and words in e.value.reason
     assert not isinstance(e.value, UnreachableError)
 
+
+
+def _with_keyframe(model, name: str, qpos) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(ASSETS / "ur5e_scene.xml"))
+    spec.add_key(name=name, qpos=list(qpos))
+    return spec.compile()
+
+
+def test_near_may_name_a_keyframe(ur5e):
+    """near = "home" starts the solve from the keyframe's angles: the same answer as near = its
+    angles, and another keyframe on another branch gives another answer."""
+    home = np.array([-1.5708, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+    model = _with_keyframe(ur5e, "ready", home)
+    point = _site(model, "ee", home + 0.2)
+    by_name = solve_point(model, "ee", point, "ready", field="task.start")
+    np.testing.assert_array_equal(by_name, solve_point(model, "ee", point, home, field="task.start"))
+    assert np.linalg.norm(_site(model, "ee", by_name) - point) <= POINT_TOL
+    assert np.abs(by_name - home).max() < 0.5
+
+
+def test_a_missing_keyframe_names_the_field_and_the_keyframes(ur5e):
+    model = _with_keyframe(ur5e, "ready", np.zeros(6))
+    with pytest.raises(InputError) as e:
+        solve_point(model, "ee", [0.3, 0.1, 0.4], "rest", field="task.end")
+    assert str(e.value) == ("task.end.near: the model has no keyframe 'rest' (its keyframes: "
+                            f"{', '.join(repr(model.key(i).name) for i in range(model.nkey))})")

@@ -107,7 +107,13 @@ def test_an_evaluation_of_six_joints_matches_the_analytic_torque(ur5e):
      "configuration near the one wanted"),
     ({"task": "start = { point = [0.4, 0.1, 0.3], near = [0.0, -1.5, 1.5] }\n"
               "end = { joints = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0] }"}, "task.start.near",
-     "expected 6 angles, one per joint of the arm, got 3"),
+     "expected 6 angles, one per joint of the arm, or a keyframe's name, got 3 angles"),
+    ({"task": 'start = { point = [0.4, 0.1, 0.3], near = "ready" }\n'
+              "end = { joints = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0] }"}, "task.start.near",
+     "the model has no keyframe 'ready' (its keyframes: 'home')"),
+    ({"task": 'start = { point = [0.4, 0.1, 0.3], near = "" }\n'
+              "end = { joints = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0] }"}, "task.start.near",
+     "a keyframe's name must be 1 to 64 printable characters, got ''"),
     ({"motion": 'model = ["scurve", "quintic"]'}, "motion.model",
      "expected one model or 6, one per joint of the arm, got 2"),
     ({"robot": 'mjcf = "ur5e.xml"\nsite = "tool"'}, "robot.mjcf: site 'tool'", "missing from the model"),
@@ -196,3 +202,15 @@ def test_workcycle_run_ur5e_passes_with_a_torque_limit_active(cli, tmp_path):
     peaks, limits = np.array(val["peak_required_torque"]), np.array(val["torque_limit"])
     assert np.any(np.abs(peaks - limits) <= 1e-6 * limits), peaks
     assert np.all(peaks <= limits)
+
+
+def test_near_may_name_the_files_home_keyframe(ur5e):
+    """near = "home": the solve starts from the file's home keyframe, as near = its angles."""
+    import mujoco
+    model = mujoco.MjModel.from_xml_path(str(ASSETS / "ur5e.xml"))
+    home = model.key("home").qpos.tolist()
+    end = "end = { joints = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0] }"
+    by_name = _load(_ur5e_text(task=f'start = {{ point = [0.3, 0.3, 0.5], near = "home" }}\n{end}'))
+    by_angles = _load(_ur5e_text(task=f"start = {{ point = [0.3, 0.3, 0.5], near = {home} }}\n{end}"))
+    np.testing.assert_array_equal(by_name.problem.q_start, by_angles.problem.q_start)
+    assert not np.array_equal(by_name.problem.q_start, home)

@@ -303,6 +303,20 @@ def fit_joints(where: str, value, n: int, given: bool):
     raise ScenarioError(where, f"expected a scalar or {n} values, one per joint of the arm, got {len(value)}")
 
 
+#: Longest keyframe name ``near`` may give [characters].
+MAX_KEYFRAME_NAME = 64
+
+
+def _near(where: str, value, f: Field) -> list[float] | str:
+    """near: one angle per joint [rad], or the name of a keyframe of robot.mjcf (e.g. "home")."""
+    if isinstance(value, str):
+        if not 1 <= len(value) <= MAX_KEYFRAME_NAME or not value.isprintable():
+            raise ScenarioError(where, f"a keyframe's name must be 1 to {MAX_KEYFRAME_NAME} printable "
+                                f"characters, got {_short(value)}")
+        return value
+    return _numbers(where, value, f, None)
+
+
 def _point(where: str, value) -> dict:
     if not isinstance(value, dict):
         raise ScenarioError(where, "expected a table {joints = [...]}, {point = [...], near = [...]} or "
@@ -313,7 +327,7 @@ def _point(where: str, value) -> dict:
         return {"joints": _numbers(f"{where}.joints", value["joints"], any_f, None)}
     if keys == {"point", "near"}:
         return {"point": _numbers(f"{where}.point", value["point"], any_f, 3),
-                "near": _numbers(f"{where}.near", value["near"], any_f, None)}
+                "near": _near(f"{where}.near", value["near"], any_f)}
     if keys == {"point", "reach", "elbow"}:
         out = {"point": _numbers(f"{where}.point", value["point"], any_f, 3)}
         for k in ("reach", "elbow"):

@@ -32,10 +32,11 @@ class RobotReader(Protocol):
         reader chose; "" for a 3R arm, whose site is fixed). Raises InputError naming the
         element that cannot be used."""
 
-    def solve_point(self, arm: Arm, mjcf: Path | None, site: str, point: np.ndarray, near: np.ndarray,
+    def solve_point(self, arm: Arm, mjcf: Path | None, site: str, point: np.ndarray, near: np.ndarray | str,
                     field: str) -> np.ndarray:
         """(n,) joint angles [rad] that put the site at point (3,) [m], found from near (n,)
-        [rad]; UnreachableError (naming field, stating the residual) when none is found."""
+        [rad] or from the model's keyframe of that name; UnreachableError (naming field, stating
+        the residual) when none is found."""
 
 
 def _mjcf_path(robot: dict, given: set, source: Path | None) -> Path:
@@ -124,9 +125,12 @@ def resolve_point(where: str, spec: dict, arm: Arm, mjcf: Path | None, site: str
             return inverse_kinematics(spec["point"], spec["reach"], spec["elbow"], arm, name=where)
         except UnreachableError as e:
             raise ScenarioError(e.field, e.reason) from None
-    near = np.array(spec["near"], dtype=float)
-    if near.shape != (n,):
-        raise ScenarioError(f"{where}.near", f"expected {n} angles, one per joint of the arm, got {near.size}")
+    near = spec["near"]  # n angles, or a keyframe's name, which the reader looks up in the model
+    if not isinstance(near, str):
+        near = np.array(near, dtype=float)
+        if near.shape != (n,):
+            raise ScenarioError(f"{where}.near", f"expected {n} angles, one per joint of the arm, or a "
+                                f"keyframe's name, got {near.size} angles")
     if reader is None:
         raise ScenarioError(where, "solving a point from near needs the simulator (use the workcycle CLI)")
     try:

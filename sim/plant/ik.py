@@ -24,7 +24,7 @@ from workcycle.optimizer.arm.kinematics import UnreachableError
 from workcycle.optimizer.base.errors import InputError
 from workcycle.sim.plant.mjcf import fmt_numbers
 
-__all__ = ["MAX_ITERATIONS", "RESIDUAL_TOL", "solve_point"]
+__all__ = ["MAX_ITERATIONS", "RESIDUAL_TOL", "keyframe_angles", "solve_point"]
 
 #: Position residual at which the solve has converged [m]. Round-off in a site position of an
 #: arm ~1 m long is ~1e-16 m; 1e-10 m is far above it (reachable in a few Gauss-Newton steps) and
@@ -65,6 +65,20 @@ def _dof_indices(model: mujoco.MjModel, qpos_index, field: str) -> tuple[np.ndar
     return qpos, joints
 
 
+def keyframe_angles(model: mujoco.MjModel, name: str, qpos_index, field: str) -> np.ndarray:
+    """The angles [rad] a model's keyframe gives the joints at qpos_index (n,).
+
+    Raises:
+      InputError: ``field`` near, when the model has no keyframe of that name (the message lists
+        those it has).
+    """
+    names = [model.key(i).name for i in range(model.nkey)]
+    if name not in names:
+        have = ", ".join(repr(k) for k in names[:8] if k) or "none"
+        raise InputError(f"{field}.near", f"the model has no keyframe {name!r} (its keyframes: {have})")
+    return np.array(model.key(name).qpos[np.asarray(qpos_index, dtype=int)], dtype=float)
+
+
 def solve_point(model: mujoco.MjModel, site: str, point, near, *, field: str, qpos_index=None) -> np.ndarray:
     """Joint angles that put a site at a point, on the branch of a starting configuration.
 
@@ -72,7 +86,9 @@ def solve_point(model: mujoco.MjModel, site: str, point, near, *, field: str, qp
       model: a compiled MuJoCo model (its data is not touched: the solve has its own MjData).
       site: the site's name.
       point: (3,) target position of the site in the world frame [m].
-      near: (n,) starting joint angles [rad] (clamped to the joints' ranges): picks the branch.
+      near: (n,) starting joint angles [rad] (clamped to the joints' ranges), or the name of a
+        keyframe of the model (e.g. "home"), whose angles of the joints solved for start it: picks
+        the branch.
       field: how error messages name the point (a scenario field, e.g. "task.start").
       qpos_index: (n,) qpos addresses of the joints solved for; None: every joint of the model
         (all of them hinges or slides). The other joints stay at ``model.qpos0``.
@@ -94,6 +110,8 @@ def solve_point(model: mujoco.MjModel, site: str, point, near, *, field: str, qp
     qadr, joints = _dof_indices(model, qpos_index, field)
     dofs = np.asarray(model.jnt_dofadr[joints], dtype=int)
     n = joints.size
+    if isinstance(near, str):
+        near = keyframe_angles(model, near, qadr, field)
     q = np.asarray(near, dtype=float)
     if q.shape != (n,) or not np.all(np.isfinite(q)):
         raise InputError(field, f"near: expected {n} finite joint angles [rad], got {np.asarray(near).tolist()!r}")
