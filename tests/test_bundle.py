@@ -14,10 +14,12 @@ from workcycle.sim.outputs.bundle import write_scenario
 from workcycle.sim.plant.mjcf import ARM_XML
 from workcycle.sim.validate.checks import validate
 
-# A payload sphere of 0.5 m radius reaches the floor at A (the end effector is 0.4 m high):
-# geometry the arm's numbers do not show, which only the MJCF's replay sees.
-_BIG_PAYLOAD = ('<geom name="payload_collision" class="collision" type="sphere" size="0.04"/>',
-                '<geom name="payload_collision" class="collision" type="sphere" size="0.5"/>')
+# A payload sphere of 0.3 m radius clears the floor by 0.1 m at A, the cycle's lowest point (the
+# end effector is 0.4 m high); one of 0.5 m reaches the floor there: geometry the arm's numbers
+# do not show, which only the MJCF's plant sees.
+_PAYLOAD_GEOM = '<geom name="payload_collision" class="collision" type="sphere" size="0.04"/>'
+_BIG_PAYLOAD = (_PAYLOAD_GEOM, _PAYLOAD_GEOM.replace('size="0.04"', 'size="0.3"'))
+_HUGE_PAYLOAD = (_PAYLOAD_GEOM, _PAYLOAD_GEOM.replace('size="0.04"', 'size="0.5"'))
 _SCENARIO = '[robot]\nmjcf = "{mjcf}"\n[search]\nmax_evaluations = 2000\n[validation]\nfail_on_contact = true\n'
 
 
@@ -37,11 +39,20 @@ def big_payload(tmp_path):
     return sc
 
 
+def test_a_payload_touching_the_floor_at_a_is_refused_before_the_search(big_payload, tmp_path, cli):
+    arm = big_payload.parent / "arm.xml"
+    arm.write_text(ARM_XML.read_text(encoding="utf-8").replace(*_HUGE_PAYLOAD), encoding="utf-8")
+    code, stdout, stderr = cli("run", big_payload, "--out", tmp_path / "runs", "--json")
+    assert (code, stdout) == (2, "")
+    assert stderr.startswith("workcycle: error: task.start: bodies 'world' and 'payload' touch at A (depth 0.1")
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
 def test_the_run_folder_reproduces_an_mjcf_verdict(big_payload, tmp_path, cli):
     code, stdout, stderr = cli("run", big_payload, "--out", tmp_path / "runs", "--json")
-    assert code == 1, stderr
+    assert code == 0, stderr
     doc = json.loads(stdout)
-    assert doc["validation"]["first_failure"] == "contact"
+    assert doc["validation"]["first_failure"] is None
     folder = Path(doc["folder"])
     (copy,) = doc["mjcf_files"]
     assert copy["copy"] == "robot/arm.xml" and copy["sha256"] == _sha(big_payload.parent / "arm.xml")
@@ -52,9 +63,9 @@ def test_the_run_folder_reproduces_an_mjcf_verdict(big_payload, tmp_path, cli):
     shutil.rmtree(big_payload.parent)
     code, stdout, stderr = cli("validate", Path(moved) / "scenario.toml", "--result", Path(moved) / "result.json",
                                "--json")
-    assert code == 1, stderr  # result.json's x is null: the replayed cycle is read, and its fingerprint matches
+    assert code == 0, stderr  # result.json's x is null: the replayed cycle is read, and its fingerprint matches
     replay = json.loads(stdout)
-    assert replay["first_failure"] == "contact" and replay["x"] == doc["validation"]["x"]
+    assert replay["checks"] == doc["validation"]["checks"] and replay["x"] == doc["validation"]["x"]
 
 
 def test_a_result_from_another_scenario_needs_force(tmp_path, cli):

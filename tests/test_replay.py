@@ -189,9 +189,10 @@ def test_contacts_are_reported_and_fail_on_request():
     assert ("world", "payload") in pairs
     failing = assess(r, sc.validation)
     assert Check.CONTACT in failing.failed
-    assert any(reason.startswith("contact: world-payload from t = ") for reason in failing.reasons)
+    assert any(reason.startswith("contact: the arm touches: world-payload from t = ") for reason in failing.reasons)
     lenient = assess(r, dataclasses.replace(sc.validation, fail_on_contact=False))
     assert Check.CONTACT not in lenient.failed
+    assert lenient.check(Check.CONTACT).status == "warn"  # named, never shown as ok
     assert lenient.contacts == failing.contacts
 
 

@@ -23,6 +23,7 @@ from workcycle.optimizer.base.names import x_names
 from workcycle.optimizer.scenario import loader as _scenario
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.optimize import optimize
+from workcycle.sim.validate.task import check_task
 
 __all__ = ["load_scenario", "parse_x", "read_result", "check_fingerprint",
            "evaluation_report", "run_search", "optimization_report"]
@@ -141,8 +142,11 @@ def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iteratio
     """Run the scenario's search; returns (PSOResult, wall seconds).
 
     With ``progress``, a bar on stderr follows the evaluations and is erased at the end (the
-    search may stop before its budget).
+    search may stop before its budget). The task is checked first
+    (:func:`workcycle.sim.validate.task.check_task`): a point outside a joint's range, or bodies
+    that touch, is an InputError before any evaluation.
     """
+    check_task(sc)
     budget = sc.search.max_evaluations
     if algorithm == "paper":
         budget = min(budget, (particles or sc.search.particles) * (iterations or sc.search.iterations))

@@ -47,6 +47,7 @@ from workcycle.sim.outputs.plots import require_matplotlib, write_front_plot
 from workcycle.sim.outputs.rundir import RunFolder, run_stem, versions
 from workcycle.sim.recording.front import write_front_recording
 from workcycle.sim.validate.checks import validate
+from workcycle.sim.validate.task import check_task
 
 __all__ = ["FILES", "FrontPoint", "ParetoResult", "validate_front", "run"]
 
@@ -133,6 +134,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
         raise InputError("points", f"must be >= 2, got {points}")
     if plots:
         require_matplotlib()  # fail before the search
+    check_task(sc)  # an infeasible task too
     # the folder is made before the search: an unwritable out fails at once
     with RunFolder(out, run_stem(sc.name, seed, "pareto")) as rf:
         tmp = rf.path

@@ -27,6 +27,7 @@ from workcycle.sim.outputs.plots import require_matplotlib, write_plots
 from workcycle.sim.outputs.rundir import RunFolder, run_stem, versions
 from workcycle.sim.recording.run import write_recording
 from workcycle.sim.validate.checks import validate
+from workcycle.sim.validate.task import check_task
 
 __all__ = ["Candidate", "RunResult", "candidates_from_history", "run", "is_paper_problem", "FILES"]
 
@@ -135,6 +136,7 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
     algorithm = algorithm or sc.search.algorithm
     if plots:
         require_matplotlib()
+    check_task(sc)  # an infeasible task fails before the folder is made
     # the folder is made before the search: an unusable out fails at once
     with RunFolder(out, run_stem(sc.name, seed)) as rf:
         chosen, cands, doc = _run_in(rf.path, sc, seed, algorithm, plots, progress, t_start)

@@ -122,7 +122,8 @@ def format_run(sc: Scenario, r) -> str:
         for ch in v["checks"]:
             thr = "" if ch["threshold"] is None else f" / {ch['threshold']:.4g}"
             val = "–" if ch["value"] is None else f"{ch['value']:.6g}"
-            lines.append(f"  {'ok  ' if ch['passed'] else 'FAIL'} {ch['check']:<17} {val}{thr}"
+            status = "FAIL" if not ch["passed"] else "warn" if ch.get("warning") else "ok  "
+            lines.append(f"  {status} {ch['check']:<17} {val}{thr}"
                          f"  {ch['detail']}")
     t = d["timings_s"]
     lines.append(f"time: search {t['search']:.2f} s, validation {t['validation']:.2f} s, "

@@ -13,8 +13,10 @@ it. Each threshold is a field of ``[validation]``; see :class:`Check`:
 * ``torque deviation``: |applied − analytic τ_ff| <= ``max_torque_deviation``, where τ_ff is
   the feed-forward sent for the step.
 * ``simulation``: no MuJoCo warning, and a finite state.
-* ``contact``: contacts of the arm with the floor or between non-adjacent links, which are always
-  reported. They fail the replay only if ``fail_on_contact`` is set.
+* ``contact``: contacts of the arm with the floor or between its links. A contact that is present
+  is always named, with its bodies, time and depth, and its check is never shown as ok: it fails
+  the replay if ``fail_on_contact`` is set, and is a warning otherwise (the analytic model has no
+  contact forces, so a contact also shows in tracking and torque).
 
 A value that a diverged simulation leaves NaN counts as +inf, so that it fails every threshold.
 """
@@ -63,6 +65,8 @@ class CheckResult:
       joint: the joint (1-based) where value occurs, if any.
       time: when the check first fails [s], or when value occurs if it passes; None if unknown.
       detail: one line saying what was found.
+      warning: passed, but with something present that the report must not call ok (a contact
+        when fail_on_contact is off).
     """
 
     check: Check
@@ -72,9 +76,15 @@ class CheckResult:
     joint: int | None
     time: float | None
     detail: str
+    warning: bool = False
+
+    @property
+    def status(self) -> str:
+        """How a report shows the verdict: "ok", "warn" or "FAIL"."""
+        return "FAIL" if not self.passed else "warn" if self.warning else "ok"
 
     def to_dict(self) -> dict:
-        return {"check": self.check.label, "passed": self.passed, "value": self.value,
+        return {"check": self.check.label, "passed": self.passed, "warning": self.warning, "value": self.value,
                 "threshold": self.threshold, "joint": self.joint, "time": self.time, "detail": self.detail}
 
 
@@ -185,8 +195,9 @@ def _check_contacts(r: Replay, fail: bool) -> CheckResult:
     parts = [f"{a}-{b} from t = {c.first_time:.3f} s for {c.steps} steps (depth {c.max_penetration:.3g} m)"
              for c in r.contacts for a, b in [c.bodies]]
     steps = float(sum(c.steps for c in r.contacts))
+    note = "" if fail else " (fail_on_contact is off: a warning)"
     return CheckResult(Check.CONTACT, not fail, steps, 0.0 if fail else None, None,
-                       r.contacts[0].first_time, "; ".join(parts))
+                       r.contacts[0].first_time, "the arm touches: " + "; ".join(parts) + note, warning=not fail)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
