@@ -92,11 +92,8 @@ def test_an_evaluation_of_six_joints_matches_the_analytic_torque(ur5e):
 @pytest.mark.parametrize("sections, field, reason", [
     ({"limits": "velocity = [1.0, 1.0, 1.0]\ncycle_time = 1.072"}, "limits.velocity",
      "expected a scalar or 6 values, one per joint of the arm, got 3"),
-    ({"objective": ""}, "objective.weights",
-     "its default [0.1, 0.6, 0.3] is for the paper's 3 joints; give a scalar or 6 values for this arm's 6 joints"),
-    ({"validation": ""}, "validation.kp",
-     "its default [400.0, 2500.0, 1500.0] is for the paper's 3 joints; give a scalar or 6 values for this "
-     "arm's 6 joints"),
+    ({"objective": "weights = [1.0, 2.0]"}, "objective.weights",
+     "expected a scalar or 6 values, one per joint of the arm, got 2"),
     ({"task": "end = { joints = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0] }"}, "task.start",
      "its default is for the paper's 3 joints; give joints = [6 angles] or point = [x, y, z] with near = [6 angles]"),
     ({"task": "start = { joints = [0.0, -1.5, 1.5] }\nend = { joints = [0.0, -1.5, 1.5, -1.5, -1.5, 0.0] }"},

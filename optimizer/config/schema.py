@@ -31,6 +31,7 @@ __all__ = [
     "default",
     "defaults",
     "field_name",
+    "DERIVED",
     "fit_joints",
 ]
 
@@ -51,6 +52,8 @@ class Field:
     point) and models (one motion model or one per joint); lo, hi bound every number
     (open where lo_open, hi_open), and every numeric field has both, finite; choices list the
     strings allowed. allow_inf admits +inf beyond hi as well, where it means "no limit".
+    any_arm: the default of an arm the paper's per-joint list does not fit, a number for every
+    joint or DERIVED (:mod:`workcycle.optimizer.scenario.gains`); None: such an arm must give it.
     """
 
     kind: str  # float, int, bool, str, joints, vec3s, mat33, point, models
@@ -63,6 +66,11 @@ class Field:
     hi_open: bool = False
     choices: tuple[str, ...] = ()
     allow_inf: bool = False
+    any_arm: Any = None
+
+
+#: A per-joint default derived from the arm where the paper's does not fit (Field.any_arm).
+DERIVED = "derived"
 
 
 #: section -> key -> Field ("" holds the top-level keys). Defaults are the paper's scenario:
@@ -94,7 +102,7 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     "task": {
         "start": Field("point", {"joints": [-0.266, -0.607, -1.928]}, "rad or m",
-                       "point A: {joints = [φ1, …, φn]}, {point = [x, y, z], near = [φ1, …, φn]} "
+                       "point A: {joints = [φ1, …, φn]}, {point = [x, y, z], near = [φ1, …, φn] or a keyframe's name} "
                        "(solved from near), or for the paper's arm {point = [x, y, z], reach = ±1, "
                        "elbow = ±1}"),
         "end": Field("point", {"joints": [1.004, 0.507, 1.676]}, "rad or m", "point B, as start"),
@@ -123,7 +131,8 @@ FIELDS: dict[str, dict[str, Field]] = {
                                 lo=0, hi=1, hi_open=True),
     },
     "objective": {
-        "weights": Field("joints", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0, hi=1e6),
+        "weights": Field("joints", [0.1, 0.6, 0.3], "", "weights w_i of the cost (an arm of n ≠ 3 joints: 1 "
+                         "each)", lo=0, hi=1e6, any_arm=1.0),
         "dt": Field("float", 0.005, "s", "largest integration step; at most a quarter of the smallest "
                      "S-curve t_a, so that no torque peak hides between samples", lo=1e-4, hi=0.05),
     },
@@ -152,8 +161,10 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     "validation": {
         "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=1e-5, hi=0.01),
-        "kp": Field("joints", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0, hi=1e9),
-        "kd": Field("joints", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0, hi=1e9),
+        "kp": Field("joints", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains (an arm of n ≠ 3 joints: "
+                    "derived, see Defaults that fit any arm)", lo=0, hi=1e9, any_arm=DERIVED),
+        "kd": Field("joints", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains (an arm of n ≠ 3 joints: "
+                    "derived, critically damped)", lo=0, hi=1e9, any_arm=DERIVED),
         # The thresholds are only compared with; their bounds are beyond any arm's reach
         # (lengths <= 100 m) and any torque limit (<= 1e9 N·m).
         "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0,
@@ -289,32 +300,27 @@ def _short(value) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def fit_joints(where: str, value, n: int, given: bool):
+def fit_joints(where: str, value, n: int, given: bool, any_arm=None):
     """A per-joint field's checked value fitted to an arm of n joints: a scalar repeated n times,
-    a list of n kept; a list of another length is refused, naming the arm's n (and, for a
-    default that was not given, that it is the paper's arm's)."""
+    a list of n kept; a default of another length becomes any_arm (n numbers, or DERIVED) where
+    there is one; other lists are refused, naming the arm's n (and a default as the paper's)."""
     if not isinstance(value, list):
         return [value] * n
     if len(value) == n:
         return value
+    if not given and any_arm is not None:
+        return any_arm if any_arm == DERIVED else [any_arm] * n
     if not given:
         raise ScenarioError(where, f"its default {value!r} is for the paper's {len(value)} joints; give "
                             f"a scalar or {n} values for this arm's {n} joints")
     raise ScenarioError(where, f"expected a scalar or {n} values, one per joint of the arm, got {len(value)}")
 
 
-#: Longest keyframe name ``near`` may give [characters].
-MAX_KEYFRAME_NAME = 64
-
-
 def _near(where: str, value, f: Field) -> list[float] | str:
     """near: one angle per joint [rad], or the name of a keyframe of robot.mjcf (e.g. "home")."""
-    if isinstance(value, str):
-        if not 1 <= len(value) <= MAX_KEYFRAME_NAME or not value.isprintable():
-            raise ScenarioError(where, f"a keyframe's name must be 1 to {MAX_KEYFRAME_NAME} printable "
-                                f"characters, got {_short(value)}")
-        return value
-    return _numbers(where, value, f, None)
+    if isinstance(value, str) and not (1 <= len(value) <= 64 and value.isprintable()):
+        raise ScenarioError(where, f"a keyframe's name must be 1 to 64 printable characters, got {_short(value)}")
+    return value if isinstance(value, str) else _numbers(where, value, f, None)
 
 
 def _point(where: str, value) -> dict:

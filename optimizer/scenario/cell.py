@@ -145,7 +145,8 @@ def fit_fields(t: dict, given: set, n: int) -> None:
     for section, fields in FIELDS.items():
         for key, f in fields.items():
             if f.kind == "joints":
-                t[section][key] = fit_joints(f"{section}.{key}", t[section][key], n, (section, key) in given)
+                t[section][key] = fit_joints(f"{section}.{key}", t[section][key], n, (section, key) in given,
+                                             f.any_arm)
             elif f.kind == "models":
                 value = t[section][key]
                 names = [value] if isinstance(value, str) else value

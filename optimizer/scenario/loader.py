@@ -23,6 +23,7 @@ from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError, ScenarioError
 from workcycle.optimizer.base.files import MAX_SCENARIO_BYTES, read_text
 from workcycle.optimizer.config.schema import (
+    DERIVED,
     FIELDS,
     SEED_MAX,
     SearchSettings,
@@ -32,6 +33,7 @@ from workcycle.optimizer.config.schema import (
 )
 from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.scenario.cell import RobotReader, fit_fields, read_arm, resolve_point
+from workcycle.optimizer.scenario.gains import derive_gains
 
 __all__ = [
     "ASSETS",
@@ -280,6 +282,10 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
     _check_sampling(t)
     problem = _problem(t, arm, q_a, q_b)
     val = t["validation"]
+    if DERIVED in (val["kp"], val["kd"]):  # an arm the paper's gains do not fit
+        val["kp"], val["kd"] = derive_gains(arm, q_a, q_b, val["timestep"],
+                                            kp=None if val["kp"] == DERIVED else val["kp"],
+                                            kd=None if val["kd"] == DERIVED else val["kd"])
     return Scenario(
         name=t[""]["name"],
         description=t[""]["description"],
