@@ -85,3 +85,23 @@ def test_modules_stay_small(path):
     n = len(path.read_text(encoding="utf-8").splitlines())
     assert n <= MAX_MODULE_LINES, f"{path.relative_to(ROOT)} has {n} lines"
 
+
+
+def test_the_readme_draws_every_folder_with_its_modules():
+    """The README's layout tree names each layer folder and, on its lines, each of its modules."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = readme.split("## Layout", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    entries, current = {}, None
+    for line in block.splitlines():
+        head = line[:20].strip()
+        if head.endswith("/") and line.startswith("  "):
+            current = head
+            entries[current] = line[20:]
+        elif current and not head:
+            entries[current] += " " + line
+    for pkg in PACKAGES:
+        for folder in sorted(p for p in (ROOT / pkg).iterdir() if (p / "__init__.py").is_file()):
+            assert f"{folder.name}/" in entries, f"the README's layout lacks {pkg}/{folder.name}/"
+            words = set(entries[f"{folder.name}/"].replace(",", " ").replace(":", " ").replace("(", " ").replace(")", " ").split())
+            missing = [m.stem for m in folder.glob("*.py") if m.stem != "__init__" and m.stem not in words]
+            assert not missing, f"the README's line for {pkg}/{folder.name}/ lacks {missing}"
