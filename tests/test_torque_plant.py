@@ -149,3 +149,27 @@ def test_limits_torque_fills_in_where_the_file_has_none():
     tp = torque_driven(spec, site="flange", torque_limit=[100, 100, 80, 20, 20, 10])
     assert tp.torque_limit.tolist() == [100, 100, 80, 20, 20, 10]
     assert set(tp.limit_source) == {"limits.torque"}
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_the_chain_and_its_joint_terms_are_the_whole_plant(name):
+    """On the torque-driven plant, MuJoCo's inverse (limits and contacts off) is the chain's RNEA
+    plus armature·q̈ + damping·q̇, and its dry friction the soft law regress compares: the joint
+    terms an analytic model of the real arm needs, to round-off (random states in the ranges)."""
+    from workcycle.optimizer.arm import backend as arms
+    from workcycle.sim.analysis.regress import joint_ranges, mujoco_friction_law, mujoco_terms, random_states
+    from workcycle.sim.plant.chain_model import chain_from_model
+    path, site, limits = _arm(name)
+    tp = torque_driven(load_spec(path), site=site, torque_limit=limits)
+    model = tp.spec.compile()
+    chain = chain_from_model(model, tp.site)
+    lo, hi = joint_ranges(model)
+    q, qd, qdd = random_states(200, 1, model.nv, lo, hi)
+    mj = mujoco_terms(model, q, qd, qdd)
+    tau = arms.inverse_dynamics(q, qd, qdd, chain) + model.dof_armature * qdd + model.dof_damping * qd
+    assert np.abs(tau - mj["torque"]).max() <= 1e-9  # N·m, round-off (RELATIVE: ~1e-14)
+    friction = mujoco_friction_law(model, model.dof_frictionloss, qd, qdd)
+    assert np.abs(friction - mj["friction"]).max() <= 1e-9
+    # the terms matter: without them the comparison fails wherever the file has them
+    if np.any(model.dof_armature):
+        assert np.abs(arms.inverse_dynamics(q, qd, qdd, chain) - mj["torque"]).max() > 1e-3
