@@ -173,3 +173,13 @@ def test_the_chain_and_its_joint_terms_are_the_whole_plant(name):
     # the terms matter: without them the comparison fails wherever the file has them
     if np.any(model.dof_armature):
         assert np.abs(arms.inverse_dynamics(q, qd, qdd, chain) - mj["torque"]).max() > 1e-3
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda s: setattr(s.body("forearm"), "mass", 1e7), "robot.mjcf: body 'forearm' mass: must be <= 1e+06"),
+    (lambda s: setattr(s.body("forearm"), "inertia", [2e6, 2e6, 2e6]), "robot.mjcf: body 'forearm' inertia"),
+    (lambda s: setattr(s.option, "gravity", [0.0, 0.0, -1000.0]), "robot.mjcf: option gravity (its magnitude)"),
+    (lambda s: setattr(s.joint("elbow"), "armature", 1e7), "robot.mjcf: joint 'elbow' armature: must be <= 1e+06"),
+])
+def test_values_read_from_the_file_go_through_the_schemas_ranges(edit, message):
+    assert _refusal(edit).startswith(message)

@@ -185,7 +185,15 @@ def _limit(model: mujoco.MjModel, j: int, source: str) -> tuple[float | None, st
 
 
 def _check_joint_values(model: mujoco.MjModel, joints, source: str) -> None:
-    """Armature, damping and frictionloss of the chain joints through the schema's ranges."""
+    """Gravity, every body's mass and inertia, and the chain joints' armature, damping and
+    frictionloss through the schema's ranges of the fields they stand for."""
+    in_range(f"{source}: option gravity (its magnitude)", np.linalg.norm(model.opt.gravity), "robot", "gravity")
+    for b in range(1, model.nbody):
+        where = f"{source}: body {model.body(b).name or f'#{b}'!r}"
+        if model.body_mass[b] > 0:  # a massless frame body is allowed
+            in_range(f"{where} mass", model.body_mass[b], "robot", "masses")
+            for v in model.body_inertia[b]:
+                in_range(f"{where} inertia", v, "robot", "inertia")
     for j in joints:
         dof = int(model.jnt_dofadr[j])
         where = f"{source}: joint {model.joint(j).name!r}"
