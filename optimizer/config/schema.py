@@ -42,6 +42,7 @@ SEED_MAX = 2**63 - 1
 #: Most joints an arm may have (a per-joint list longer than this is refused before the arm is
 #: read). Serial industrial arms have at most 7 or 8; 64 bounds the work of one evaluation.
 MAX_JOINTS = 64
+DERIVED = "derived"  #: Field.any_arm of a default derived from the arm (optimizer/scenario/gains.py)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,8 +54,7 @@ class Field:
     point) and models (one motion model or one per joint); lo, hi bound every number
     (open where lo_open, hi_open), and every numeric field has both, finite; choices list the
     strings allowed. allow_inf admits +inf beyond hi as well, where it means "no limit".
-    any_arm: the default of an arm the paper's per-joint list does not fit, a number for every
-    joint or DERIVED (:mod:`workcycle.optimizer.scenario.gains`); None: such an arm must give it.
+    any_arm: the default where the paper's per-joint list does not fit: a number, or DERIVED.
     """
 
     kind: str  # float, int, bool, str, joints, vec3s, mat33, point, models
@@ -68,10 +68,6 @@ class Field:
     choices: tuple[str, ...] = ()
     allow_inf: bool = False
     any_arm: Any = None
-
-
-#: A per-joint default derived from the arm where the paper's does not fit (Field.any_arm).
-DERIVED = "derived"
 
 
 #: section -> key -> Field ("" holds the top-level keys). Defaults are the paper's scenario:
@@ -132,8 +128,7 @@ FIELDS: dict[str, dict[str, Field]] = {
                                 lo=0, hi=1, hi_open=True),
     },
     "objective": {
-        "weights": Field("joints", [0.1, 0.6, 0.3], "", "weights w_i of the cost (an arm of n ≠ 3 joints: 1 "
-                         "each)", lo=0, hi=1e6, any_arm=1.0),
+        "weights": Field("joints", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0, hi=1e6, any_arm=1.0),
         "dt": Field("float", 0.005, "s", "largest integration step; at most a quarter of the smallest "
                      "S-curve t_a, so that no torque peak hides between samples", lo=1e-4, hi=0.05),
     },
@@ -162,10 +157,8 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     "validation": {
         "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=1e-5, hi=0.01),
-        "kp": Field("joints", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains (an arm of n ≠ 3 joints: "
-                    "derived, see Defaults that fit any arm)", lo=0, hi=1e9, any_arm=DERIVED),
-        "kd": Field("joints", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains (an arm of n ≠ 3 joints: "
-                    "derived, critically damped)", lo=0, hi=1e9, any_arm=DERIVED),
+        "kp": Field("joints", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0, hi=1e9, any_arm=DERIVED),
+        "kd": Field("joints", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0, hi=1e9, any_arm=DERIVED),
         # The thresholds are only compared with; their bounds are beyond any arm's reach
         # (lengths <= 100 m) and any torque limit (<= 1e9 N·m).
         "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0,
@@ -330,13 +323,6 @@ def fit_joints(where: str, value, n: int, given: bool, any_arm=None):
     raise ScenarioError(where, f"expected a scalar or {n} values, one per joint of the arm, got {len(value)}")
 
 
-def _near(where: str, value, f: Field) -> list[float] | str:
-    """near: one angle per joint [rad], or the name of a keyframe of robot.mjcf (e.g. "home")."""
-    if isinstance(value, str) and not (1 <= len(value) <= 64 and value.isprintable()):
-        raise ScenarioError(where, f"a keyframe's name must be 1 to 64 printable characters, got {_short(value)}")
-    return value if isinstance(value, str) else _numbers(where, value, f, None)
-
-
 def _point(where: str, value) -> dict:
     if not isinstance(value, dict):
         raise ScenarioError(where, "expected a table {joints = [...]}, {point = [...], near = [...]} or "
@@ -347,7 +333,8 @@ def _point(where: str, value) -> dict:
         return {"joints": _numbers(f"{where}.joints", value["joints"], any_f, None)}
     if keys == {"point", "near"}:
         return {"point": _numbers(f"{where}.point", value["point"], any_f, 3),
-                "near": _near(f"{where}.near", value["near"], any_f)}
+                "near": near if isinstance(near := value["near"], str)  # a keyframe's name, or angles
+                else _numbers(f"{where}.near", near, any_f, None)}
     if keys == {"point", "reach", "elbow"}:
         out = {"point": _numbers(f"{where}.point", value["point"], any_f, 3)}
         for k in ("reach", "elbow"):

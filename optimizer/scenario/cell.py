@@ -126,6 +126,8 @@ def resolve_point(where: str, spec: dict, arm: Arm, mjcf: Path | None, site: str
         except UnreachableError as e:
             raise ScenarioError(e.field, e.reason) from None
     near = spec["near"]  # n angles, or a keyframe's name, which the reader looks up in the model
+    if isinstance(near, str) and not (1 <= len(near) <= 64 and near.isprintable()):
+        raise ScenarioError(f"{where}.near", f"a keyframe's name must be 1 to 64 printable characters, got {near!r}")
     if not isinstance(near, str):
         near = np.array(near, dtype=float)
         if near.shape != (n,):
