@@ -356,7 +356,8 @@ def _regression_report(n):
                                max_rel=np.full(n, 1e-14), passed=True, tolerance=1e-9)
     group = {k: comparison(k) for k in ("torque", "gravity")}
     return SimpleNamespace(x=X[:2 * n], samples=40, seed=0, trajectory=group, random=group, max_abs_error=1e-12,
-                           tolerance=1e-9, max_mass_matrix_error=1e-13, mass_tolerance=1e-9, passed=True)
+                           tolerance=1e-9, max_mass_matrix_error=1e-13, mass_tolerance=1e-9, passed=True,
+                           left_out=("joint-limit and contact forces: disabled",))
 
 
 @pytest.mark.parametrize("n", [3, N])
@@ -370,6 +371,7 @@ def test_regression_text_columns_follow_the_joints(n):
     head_gap = head.index("max rel.") - head.index("max |diff|")
     row_gap = row.index("1.00e-14") - row.index("1.00e-12")
     assert row_gap - head_gap == 2
+    assert lines[-2] == "note: joint-limit and contact forces: disabled"
 
 
 def test_front_text_lists_six_peaks_under_their_header():
