@@ -158,12 +158,8 @@ def test_paper_file_is_the_schema_defaults():
 def test_settings_and_arm_defaults_come_from_the_schema():
     import dataclasses
 
-    from workcycle.optimizer.config.schema import (
-        FIELDS,
-        SearchSettings,
-        ValidationSettings,
-        default,
-    )
+    from workcycle.optimizer.config.schema import FIELDS, default
+    from workcycle.optimizer.config.settings import SearchSettings, ValidationSettings
     from workcycle.optimizer.search.paper_swarm import PaperSettings
     from workcycle.optimizer.search.restart_search import DefaultSettings
 

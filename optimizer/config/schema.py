@@ -22,15 +22,13 @@ __all__ = [
     "MAX_JOINTS",
     "SEED_MAX",
     "Field",
-    "SearchSettings",
-    "UncertaintySettings",
-    "ValidationSettings",
     "check_number",
     "check_tables",
     "check_value",
     "default",
     "defaults",
     "field_name",
+    "DERIVED",
     "fit_joints",
     "in_range",
 ]
@@ -41,6 +39,7 @@ SEED_MAX = 2**63 - 1
 #: Most joints an arm may have (a per-joint list longer than this is refused before the arm is
 #: read). Serial industrial arms have at most 7 or 8; 64 bounds the work of one evaluation.
 MAX_JOINTS = 64
+DERIVED = "derived"  #: Field.any_arm of a default derived from the arm (optimizer/scenario/gains.py)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +51,7 @@ class Field:
     point) and models (one motion model or one per joint); lo, hi bound every number
     (open where lo_open, hi_open), and every numeric field has both, finite; choices list the
     strings allowed. allow_inf admits +inf beyond hi as well, where it means "no limit".
+    any_arm: the default where the paper's per-joint list does not fit: a number, or DERIVED.
     """
 
     kind: str  # float, int, bool, str, joints, vec3s, pose, mat33, point, models
@@ -64,6 +64,7 @@ class Field:
     hi_open: bool = False
     choices: tuple[str, ...] = ()
     allow_inf: bool = False
+    any_arm: Any = None
 
 
 #: section -> key -> Field ("" holds the top-level keys). Defaults are the paper's scenario:
@@ -98,7 +99,7 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     "task": {
         "start": Field("point", {"joints": [-0.266, -0.607, -1.928]}, "rad or m",
-                       "point A: {joints = [φ1, …, φn]}, {point = [x, y, z], near = [φ1, …, φn]} "
+                       "point A: {joints = [φ1, …, φn]}, {point = [x, y, z], near = [φ1, …, φn] or a keyframe's name} "
                        "(solved from near), or for the paper's arm {point = [x, y, z], reach = ±1, "
                        "elbow = ±1}"),
         "end": Field("point", {"joints": [1.004, 0.507, 1.676]}, "rad or m", "point B, as start"),
@@ -127,7 +128,7 @@ FIELDS: dict[str, dict[str, Field]] = {
                                 lo=0, hi=1, hi_open=True),
     },
     "objective": {
-        "weights": Field("joints", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0, hi=1e6),
+        "weights": Field("joints", [0.1, 0.6, 0.3], "", "weights w_i of the cost", lo=0, hi=1e6, any_arm=1.0),
         "dt": Field("float", 0.005, "s", "largest integration step; at most a quarter of the smallest "
                      "S-curve t_a, so that no torque peak hides between samples", lo=1e-4, hi=0.05),
     },
@@ -156,8 +157,8 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     "validation": {
         "timestep": Field("float", 0.001, "s", "MuJoCo time step", lo=1e-5, hi=0.01),
-        "kp": Field("joints", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0, hi=1e9),
-        "kd": Field("joints", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0, hi=1e9),
+        "kp": Field("joints", [400.0, 2500.0, 1500.0], "N·m/rad", "PD position gains", lo=0, hi=1e9, any_arm=DERIVED),
+        "kd": Field("joints", [40.0, 100.0, 80.0], "N·m·s/rad", "PD velocity gains", lo=0, hi=1e9, any_arm=DERIVED),
         # The thresholds are only compared with; their bounds are beyond any arm's reach
         # (lengths <= 100 m) and any torque limit (<= 1e9 N·m).
         "max_tracking_error": Field("float", 1e-3, "rad", "largest joint tracking error allowed", lo=0,
@@ -192,48 +193,6 @@ FIELDS: dict[str, dict[str, Field]] = {
                                  "perturbed plant (0: derived from the gains and the box)", lo=0, hi=1e3),
     },
 }
-
-
-@dataclasses.dataclass(frozen=True)
-class SearchSettings:
-    """The [search] section (the fields of FIELDS["search"])."""
-
-    algorithm: str
-    particles: int
-    iterations: int
-    max_evaluations: int
-    topology: str
-    chi: float
-    inertia: float
-    c1: float
-    c2: float
-    alpha: float
-    step_velocity: float
-    step_time: float
-
-
-@dataclasses.dataclass(frozen=True)
-class ValidationSettings:
-    """The [validation] section (the fields of FIELDS["validation"]), lists as tuples."""
-
-    timestep: float
-    kp: tuple[float, ...]
-    kd: tuple[float, ...]
-    max_tracking_error: float
-    max_final_error: float
-    saturation_tolerance: float
-    max_torque_deviation: float
-    fail_on_contact: bool
-    settle_time: float
-
-
-@dataclasses.dataclass(frozen=True)
-class UncertaintySettings:
-    """The [uncertainty] section's replay settings (the box itself is Problem.uncertainty)."""
-
-    plants: int
-    max_tracking_error: float
-    max_final_error: float
 
 
 def default(section: str, key: str):
@@ -308,14 +267,16 @@ def _short(value) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def fit_joints(where: str, value, n: int, given: bool):
+def fit_joints(where: str, value, n: int, given: bool, any_arm=None):
     """A per-joint field's checked value fitted to an arm of n joints: a scalar repeated n times,
-    a list of n kept; a list of another length is refused, naming the arm's n (and, for a
-    default that was not given, that it is the paper's arm's)."""
+    a list of n kept; a default of another length becomes any_arm (n numbers, or DERIVED) where
+    there is one; other lists are refused, naming the arm's n (and a default as the paper's)."""
     if not isinstance(value, list):
         return [value] * n
     if len(value) == n:
         return value
+    if not given and any_arm is not None:
+        return any_arm if any_arm == DERIVED else [any_arm] * n
     if not given:
         raise ScenarioError(where, f"its default {value!r} is for the paper's {len(value)} joints; give "
                             f"a scalar or {n} values for this arm's {n} joints")
@@ -332,7 +293,8 @@ def _point(where: str, value) -> dict:
         return {"joints": _numbers(f"{where}.joints", value["joints"], any_f, None)}
     if keys == {"point", "near"}:
         return {"point": _numbers(f"{where}.point", value["point"], any_f, 3),
-                "near": _numbers(f"{where}.near", value["near"], any_f, None)}
+                "near": near if isinstance(near := value["near"], str)  # a keyframe's name, or angles
+                else _numbers(f"{where}.near", near, any_f, None)}
     if keys == {"point", "reach", "elbow"}:
         out = {"point": _numbers(f"{where}.point", value["point"], any_f, 3)}
         for k in ("reach", "elbow"):

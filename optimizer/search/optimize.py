@@ -12,7 +12,8 @@ import dataclasses
 import numpy as np
 
 from workcycle.optimizer.base.errors import InputError
-from workcycle.optimizer.config.schema import SearchSettings, defaults
+from workcycle.optimizer.config.schema import defaults
+from workcycle.optimizer.config.settings import SearchSettings
 from workcycle.optimizer.motion.profile import velocity_for_duration
 from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.search.paper_swarm import PaperSettings, paper_pso
