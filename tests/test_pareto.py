@@ -44,6 +44,7 @@ def lowg(tmp_path_factory):
     return loads(LOW_GRAVITY), code, stdout, stderr, folder, doc
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 def test_exit_0_and_a_complete_folder(lowg):
     _, code, stdout, stderr, folder, doc = lowg
     assert code == 0, stderr
@@ -60,6 +61,7 @@ def test_exit_0_and_a_complete_folder(lowg):
     assert "how much does a second of cycle time cost?" in stdout and "df/dt_k =" in stdout
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 def test_the_front_is_monotone(lowg):
     *_, doc = lowg
     front = doc["front"]
@@ -74,6 +76,7 @@ def test_the_front_is_monotone(lowg):
         assert s["df_dt"] < 0
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 def test_front_points_are_feasible_and_validate(lowg):
     sc, *_, doc = lowg
     for p in doc["front"]:
@@ -90,6 +93,7 @@ def test_front_points_are_feasible_and_validate(lowg):
         assert validate(at, x, keep_replay=False).passed  # the verdict is reproducible
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 def test_each_cap_names_its_cheapest_admissible_front_point(lowg):
     *_, doc = lowg
     front = doc["front"]
@@ -118,6 +122,7 @@ def _read(path):
     return out
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 def test_recording_holds_the_front(lowg):
     *_, folder, doc = lowg
     path = folder / "recording.rrd"
@@ -215,6 +220,7 @@ def _fake_search(x_of):
     return search
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 @pytest.mark.parametrize("where, error", [("recording", KeyboardInterrupt), ("front.json", OSError)])
 def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, where, error):
     sc, *_, doc = lowg
@@ -230,6 +236,7 @@ def test_a_failure_while_writing_leaves_no_folder(lowg, tmp_path, monkeypatch, w
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow  # the front of the lowg fixture: about 20 s of search
 def test_a_second_run_never_overwrites_the_first(lowg, tmp_path, monkeypatch):
     sc, *_, doc = lowg
     monkeypatch.setattr(pareto, "_search", _fake_search(doc["front"][0]["x"]))

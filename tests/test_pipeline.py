@@ -49,7 +49,7 @@ def test_default_run_exits_0_and_writes_a_complete_folder(default_run):
 
 @pytest.mark.parametrize("where, error", [("recording", KeyboardInterrupt), ("result", OSError)])
 def test_a_failure_while_writing_leaves_no_folder(tmp_path, monkeypatch, where, error):
-    sc = load()
+    sc = loads("[search]\nmax_evaluations = 300\n")  # the paper's scenario on a small budget: the writing matters
 
     def boom(*a, **k):
         raise error("disk full") if error is OSError else error
