@@ -493,10 +493,10 @@ FLAG_FIELDS = {
     "--perturb-payload": "uncertainty.payload", "--perturb-damping": "uncertainty.damping",
     "--perturb-friction": "uncertainty.friction", "--perturb-armature": "uncertainty.armature",
     "--points": None, "--samples": None, "--tolerance": None, "--mass-tolerance": None,
-    "--relative-tolerance": None,
+    "--relative-tolerance": None, "--workers": None,
 }
 #: The options that take text, not a number.
-TEXT_OPTIONS = {"--x", "--result", "--out", "--algorithm", "--feedforward"}
+TEXT_OPTIONS = {"--x", "--result", "--out", "--algorithm", "--feedforward", "--scheduler"}
 
 
 def _numeric_options():
