@@ -197,9 +197,10 @@ def test_scenarios_lists_the_shipped_files(cli):
     import json
     import tomllib
 
-    from workcycle.optimizer.scenario.loader import ASSETS
+    from workcycle.optimizer.scenario.loader import ASSETS, SWEEP_PREFIX
 
-    shipped = sorted(ASSETS.glob("*.toml"))  # the package data, listed here by the file system
+    # the package data, listed here by the file system; the sweep specs are not scenarios
+    shipped = sorted(p for p in ASSETS.glob("*.toml") if not p.stem.startswith(SWEEP_PREFIX))
     code, out, err = cli("scenarios", "--json")
     assert (code, err) == (0, "")
     rows = json.loads(out)

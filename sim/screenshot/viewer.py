@@ -94,23 +94,27 @@ def _start_xvfb(stack: contextlib.ExitStack, size: tuple[int, int], scale: int, 
         os.close(write)
     with os.fdopen(read) as pipe:
         display = _read_line(pipe, _XVFB_START)
+    if display is None:  # it still runs: ended with the stack
+        raise Unavailable(f"Xvfb did not name its display within {_XVFB_START:.0f} s")
     if not display.strip().isdigit():
-        status = proc.poll()  # before it is ended here: its own exit, or None if it still runs
-        if status is None:
-            raise Unavailable(f"Xvfb did not name its display within {_XVFB_START:.0f} s")
+        try:  # the pipe closed: Xvfb exited (or names no display); its own status, before it is ended here
+            status = proc.wait(_EXIT_WAIT)
+        except subprocess.TimeoutExpired:
+            raise Unavailable(f"Xvfb named no display ({display.strip()[:40]!r})") from None
         if status < 0:
             raise Unavailable(f"Xvfb was ended by signal {-status} ({signal.Signals(-status).name}) at start")
         raise Unavailable(f"Xvfb exited at start (exit status {status})")
     return f":{display.strip()}"
 
 
-def _read_line(pipe, timeout: float) -> str:
+def _read_line(pipe, timeout: float) -> str | None:
+    """The pipe's next line ("" at its end), or None if nothing came within timeout [s]."""
     import selectors
 
     with selectors.DefaultSelector() as sel:
         sel.register(pipe, selectors.EVENT_READ)
         if not sel.select(timeout):
-            return ""
+            return None
     return pipe.readline()
 
 
