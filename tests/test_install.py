@@ -73,7 +73,7 @@ def test_shipped_scenarios_load_by_name():
     names = shipped_scenarios()
     assert {"paper", "free_shape", "trapezoid", "cycloidal", "quintic"} <= set(names)
     assert load("paper").source == names["paper"].resolve()
-    assert load("free_shape").name == "free-shape"
+    assert load("free_shape").name == "free_shape"
 
 
 def test_a_file_wins_over_a_shipped_name(tmp_path, monkeypatch):

@@ -140,20 +140,27 @@ def test_recording_holds_the_front(lowg):
                                rtol=0, atol=TIME_RESOLUTION)
 
 
-def test_pareto_front_drops_dominated_points_and_near_copies():
-    t = np.array([5.0, 4.0, 6.0, 4.5, 4.0001, 7.0])
-    f = np.array([100.0, 130.0, 90.0, 120.0, 129.99, 95.0])
-    keep = pareto.pareto_front(t, f, resolution=1e-3, time_resolution=0.01)
-    # 4.0001 is within 0.1 % of 4.0's f, 7.0 costs more than 6.0: both dominated
-    np.testing.assert_array_equal(keep, [1, 3, 0, 2])
+def test_pareto_front_drops_dominated_points_only():
+    t = np.array([5.0, 4.0, 6.0, 4.5, 4.0001, 7.0, 4.5, 5.0])
+    f = np.array([100.0, 130.0, 90.0, 120.0, 129.99, 95.0, 121.0, 100.0])
+    keep = pareto.pareto_front(t, f)
+    # 7.0 costs more than 6.0, the second 4.5 more than the first, the second 5.0 is a copy;
+    # the near-copy 4.0001 (0.01 % cheaper than 4.0) stays: it is beaten by nothing
+    np.testing.assert_array_equal(keep, [1, 4, 3, 0, 2])
     assert np.all(np.diff(t[keep]) > 0) and np.all(np.diff(f[keep]) < 0)
-    # without resolutions, only strict dominance counts
-    np.testing.assert_array_equal(pareto.pareto_front(t, f, resolution=0.0, time_resolution=0.0),
-                                  [1, 4, 3, 0, 2])
-    # 4.0 is only 0.1 ms shorter than the cheaper 4.0001: the shorter of the pair goes
-    np.testing.assert_array_equal(pareto.pareto_front(t, f, resolution=0.0, time_resolution=0.01),
-                                  [4, 3, 0, 2])
     assert pareto.pareto_front([], []).shape == (0,)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_pareto_front_is_the_non_dominated_set(seed):
+    """Against the definition, point by point, on random clouds with ties in both t_k and f."""
+    rng = np.random.default_rng(seed)
+    t = rng.integers(0, 12, 60).astype(float)
+    f = rng.integers(0, 12, 60).astype(float)
+    keep = pareto.pareto_front(t, f)
+    beaten = [np.any((t <= t[i]) & (f <= f[i]) & ((t < t[i]) | (f < f[i]))) for i in range(t.size)]
+    expected = {(t[i], f[i]) for i in range(t.size) if not beaten[i]}
+    assert sorted((t[i], f[i]) for i in keep) == sorted(expected)  # each non-dominated value once
 
 
 def test_sweep_range_spans_fastest_motion_to_optimum():

@@ -167,3 +167,16 @@ def test_convergence_has_no_all_zero_panel(inputs, tmp_path, violation, penalty,
     sc, rep, _ = inputs
     write_plots(tmp_path, sc, rep, _history(violation, penalty))
     assert _png_size(tmp_path / FILES["convergence"])[1] == round(height * 120)
+
+
+def test_the_infeasible_band_never_covers_a_front_point():
+    """Issue 25: the cap 3.738 s found nothing, the shorter cap 3.613 s found a cycle of 3.612 s
+    that validated; the band of "no feasible cycle" ends at that point, not at 3.738 s."""
+    from workcycle.sim.outputs.plots import infeasible_band
+
+    front, _ = _front((3712.25, 3.6123, True), (3342.62, 3.8629, True))
+    rows = [_cap(3.3625, SimpleNamespace(feasible=False)), _cap(3.6127, SimpleNamespace(feasible=True)),
+            _cap(3.7378, SimpleNamespace(feasible=False)), _cap(3.8629, SimpleNamespace(feasible=True))]
+    assert infeasible_band(front, rows, 3.1739) == (3.1739, 3.6123)
+    assert infeasible_band([], rows, 3.1739) == (3.1739, 3.8629)  # nothing found: every cap swept
+    assert infeasible_band(front, rows, 3.6123) is None

@@ -166,7 +166,8 @@ def test_the_sweep_charts(rec):
     (a, b) = np.array(diagonal)
     line = a[1] + (searches[:, 0] - a[0]) * (b[1] - a[1]) / (b[0] - a[0])
     assert np.all(searches[:, 1] <= line + 1e-6)
-    assert _static(rec, "/sweep/chart_f/note", "Points2D:labels") == ["no feasible cycle under caps ≤ 4.400 s"]
+    assert _static(rec, "/sweep/chart_f/note", "Points2D:labels") == [
+        "no cycle found is admissible under caps ≤ 4.400 s, 1 cap(s) whose own search found none"]
 
 
 def test_table(rec):

@@ -338,7 +338,11 @@ def test_cli_validate_perturbed_plants_fail(capsys):
     (None, "--result: no such file '{p}'"),
     ("{", "--result: '{p}' is not JSON: Expecting property name enclosed in double quotes at line 1"),
     ('{"f": 1}', "--result: '{p}' has no key \"x\""),
-    ('{"x": [1, 2, 3]}', "--result: x in '{p}' must be a list of 6 finite numbers, got [1, 2, 3]"),
+    ('{"x": [1, 2, 3]}', "--result: x in '{p}' has 3 numbers, this scenario's x has 6: the file was made for "
+                         "another scenario (name it, e.g. the run folder's scenario.toml)"),
+    ('{"x": [1, 2, "a"]}', "--result: x in '{p}' must be a list of 6 finite numbers, got [1, 2, 'a']"),
+    ('{"x": [' + ", ".join(["1e300"] * 9 + ["null"]) + ']}',
+     "--result: x in '{p}' must be a list of 6 finite numbers, got a list of 10 entries"),
 ])
 def test_cli_validate_bad_result_file(capsys, tmp_path, content, message):
     p = tmp_path / "r.json"

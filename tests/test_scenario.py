@@ -141,8 +141,9 @@ def test_paper_file_is_the_schema_defaults():
 
     sc, empty = load(), loads("")
     assert (sc.name, sc.seed) == ("paper", 1) and sc.description
-    assert {k: v for k, v in sc.resolved.items() if k != "description"} == \
-           {k: v for k, v in empty.resolved.items() if k != "description"}
+    assert empty.name == "scenario"  # a text without a name is not labelled "paper"
+    assert {k: v for k, v in sc.resolved.items() if k not in ("description", "name")} == \
+           {k: v for k, v in empty.resolved.items() if k not in ("description", "name")}
     for section in FIELDS:
         if section in ("", "task"):
             continue
@@ -217,3 +218,23 @@ def test_an_unusable_mjcf_is_a_scenario_error_and_a_loader_bug_is_not(tmp_path):
     with pytest.raises(ValueError, match="^an unexpected failure$") as e:
         loads(text, source=tmp_path / "s.toml", reader=Buggy())
     assert not isinstance(e.value, InputError)
+
+
+def test_a_scenario_without_a_name_is_called_by_its_file(tmp_path):
+    """Issue 25: a file that gives no name is not labelled "paper"; it takes its file's name."""
+    p = tmp_path / "my_cell.toml"
+    p.write_text("seed = 2\n", encoding="utf-8")
+    sc = load(p)
+    assert sc.name == "my_cell" and sc.resolved["name"] == "my_cell"
+    named = tmp_path / "other.toml"
+    named.write_text('name = "line 4"\n', encoding="utf-8")
+    assert load(named).name == "line 4"
+
+
+def test_shipped_scenarios_are_named_as_run_takes_them():
+    """`workcycle run NAME` takes the file's name, and the run is labelled with the same one."""
+    from workcycle.optimizer.scenario.loader import shipped_scenarios
+    from workcycle.sim.jobs.commands import load_scenario
+
+    for name in shipped_scenarios():
+        assert load_scenario(name).name == name

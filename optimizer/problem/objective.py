@@ -368,8 +368,10 @@ class Problem:
         peak = np.empty((p_count, nj))
         tpeak = np.empty((p_count, nj))
         speak = np.empty((p_count, nj))
-        args = (np.ascontiguousarray(x_eval[:, :2 * nj]), self.q_start, self.path, np.ascontiguousarray(ta),
-                np.ascontiguousarray(tz), self._models)
+        # fresh writable copies: a read-only view (a single x, whose broadcast t_a is already
+        # contiguous, or a read-only x) would be a second signature, compiled again (~25 s)
+        args = (np.array(x_eval[:, :2 * nj], order="C"), self.q_start, self.path, np.array(ta, order="C"),
+                np.array(tz, order="C"), self._models)
         outs = (float(self.dt), float(self.horizon), refine_from, p, peak, tpeak, speak)
         if self._k is not None:
             kernel.evaluate_swarm(*args, self._k, *outs, *self._robust)

@@ -99,6 +99,8 @@ class Scenario:
       site: the end-effector site of a chain's MJCF ("" for the 3R arm).
       source: the file read, or None for text.
       resolved: the complete table of every field's value, as a TOML-ready dict.
+      points: "start" and "end" -> the task point as the file gave it (its TOML table: joints;
+        point and near; or point, reach and elbow); resolved["task"] holds the joints solved.
     """
 
     name: str
@@ -112,6 +114,7 @@ class Scenario:
     site: str
     source: Path | None
     resolved: dict
+    points: dict = dataclasses.field(default_factory=dict)
 
 
 #: Longest scenario name [characters]; it becomes part of run folder names.
@@ -143,6 +146,14 @@ def _check_text(name: str, description: str) -> None:
         if unicodedata.category(ch) == "Cc" and ch not in _DESCRIPTION_CONTROLS:
             raise ScenarioError("description", f"must not hold control characters, got {ch!r} at "
                                 f"position {i + 1}")
+
+
+def _name_of(source: Path | None) -> str:
+    """The name of a scenario that gives none: its file's name without the suffix, shortened to
+    MAX_NAME and with unprintable characters replaced; "scenario" for text without a file."""
+    if source is None or not source.stem:
+        return "scenario"
+    return "".join("_" if unicodedata.category(ch) in _UNPRINTABLE else ch for ch in source.stem[:MAX_NAME])
 
 
 def _check_sampling(t: dict) -> None:
@@ -270,6 +281,8 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
         raise ScenarioError(where, "not valid TOML: nested too deeply") from None
     t, given = check_tables(data)
     _check_text(t[""]["name"], t[""]["description"])
+    if not t[""]["name"]:  # a scenario is called by its file's name unless it names itself
+        t[""]["name"] = _name_of(source)
     arm, mjcf = read_arm(t, given, source, reader)
     fit_fields(t, given, arm.n)
     site = t["robot"]["site"]
@@ -293,6 +306,7 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
         site=site,
         source=source,
         resolved=_resolved(t, q_a, q_b, arm, mjcf),
+        points={k: dict(t["task"][k]) for k in ("start", "end")},
     )
 
 

@@ -24,10 +24,12 @@ skipped (and reported as skipped).
 found under any cap is admissible under every cap >= its own t_k. So every feasible cycle found by
 any search (the anchor included) is a candidate for every cap, and the best cycle admissible under
 a cap is the cheapest candidate that is feasible when evaluated under that cap. The front is the set
-of candidates that no other candidate beats in both t_k and f: sorted by t_k, a candidate is kept
-only if it is cheaper than every shorter one by more than :data:`F_RESOLUTION` (relative), and
-shorter than every cheaper one by at least :data:`T_RESOLUTION`. Along the front, t_k increases
-and f strictly decreases. :mod:`workcycle.sim.jobs.pareto` replays every point on it in MuJoCo
+of candidates that no other candidate beats in both t_k and f: exactly the non-dominated set (a
+cycle is dropped only when another is at least as short and as cheap, and strictly one of them;
+of exact copies one is kept). Along the front, t_k increases and f strictly decreases, and its
+last point is the cheapest cycle any search found. Two searches that end on nearly the same
+cap-bound motion give two neighbouring points close together, whose slope is then mostly the
+searches' noise. :mod:`workcycle.sim.jobs.pareto` replays every point on it in MuJoCo
 and writes the run folder.
 
 Units: caps and cycle times [s]; f [N²·m²·s]; df/dt_k [N²·m²]; torques [N·m].
@@ -44,7 +46,7 @@ from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.scenario.loader import Scenario
 
 __all__ = ["POINTS", "LOW_MARGIN", "HIGH_MARGIN", "POINT_EVALUATIONS", "STOP_AFTER_INFEASIBLE",
-           "F_RESOLUTION", "T_RESOLUTION", "Found", "SweepCap", "shortest_cycle", "sweep_range",
+           "Found", "SweepCap", "shortest_cycle", "sweep_range",
            "pareto_front", "at_cap", "sweep", "slopes"]
 
 #: Default number of caps swept (--points).
@@ -65,14 +67,6 @@ STOP_AFTER_INFEASIBLE = 2
 #: Each cap's search starts from this many of the cheapest cycles found for the longer caps
 #: (besides its own seeds): a cycle found for one cap is a good start for its neighbour.
 WARM_STARTS = 5
-#: A longer cycle joins the front only if it is cheaper than every shorter one by more than this
-#: fraction of f: about the spread of f between seeds at one cap, so the front holds no pairs of
-#: near-copies whose slope would be noise.
-F_RESOLUTION = 1e-3
-#: A shorter cycle joins the front only if it is shorter than every cheaper one by at least this
-#: much [s]: two integration steps of the paper's 5 ms, far below the spacing of the caps. Closer
-#: pairs come from two searches that ended on the same cap-bound motion, and their slope is noise.
-T_RESOLUTION = 0.01
 
 @dataclasses.dataclass(frozen=True)
 class Found:
@@ -154,30 +148,24 @@ def sweep_range(problem: Problem, optimum_cycle_time: float | None) -> tuple[flo
     return lo, hi
 
 
-def pareto_front(cycle_time, f, resolution: float = F_RESOLUTION,
-                 time_resolution: float = T_RESOLUTION) -> np.ndarray:
+def pareto_front(cycle_time, f) -> np.ndarray:
     """Indices of the non-dominated cycles, in increasing t_k.
 
+    A cycle is dominated when another is no longer and no costlier, and strictly shorter or
+    cheaper; of cycles equal in both, the first is kept.
+
     Args:
-      cycle_time: (n,) t_k of feasible cycles [s].  f: (n,) their costs.
-      resolution: a longer cycle is kept only if it is cheaper than every kept shorter one by
-        more than this fraction of f.
-      time_resolution: a cycle is kept only if it is shorter than every kept cheaper one by at
-        least this much [s].
+      cycle_time: (n,) t_k of feasible cycles [s].  f: (n,) their costs [N²·m²·s].
     Returns:
       (m,) indices; along them t_k increases and f strictly decreases.
     """
     t = np.asarray(cycle_time, dtype=float)
     f = np.asarray(f, dtype=float)
     keep: list[int] = []
-    for i in np.lexsort((f, t)):  # by t_k, ties by f
-        if not keep or f[i] < f[keep[-1]] - resolution * abs(f[keep[-1]]):
+    for i in np.lexsort((f, t)):  # by t_k, ties by f: a cycle is kept if cheaper than every shorter one
+        if not keep or f[i] < f[keep[-1]]:
             keep.append(int(i))
-    out: list[int] = []
-    for i in reversed(keep):  # from the cheapest: drop cycles barely shorter than a cheaper one
-        if not out or t[out[-1]] - t[i] >= time_resolution:
-            out.append(i)
-    return np.array(out[::-1], dtype=int)
+    return np.array(keep, dtype=int)
 
 
 def at_cap(problem: Problem, cap: float) -> Problem:

@@ -74,7 +74,9 @@ class Comparison:
     Attributes:
       name: what was compared.  unit: its unit.
       max_abs: (n,) largest |analytic − MuJoCo| per joint (mass matrix: per row).
-      max_rel: (n,) max_abs divided by the largest |MuJoCo| per joint (0 where that is 0).
+      max_rel: (n,) max_abs divided by the largest |MuJoCo| per joint; NaN where that largest
+        |MuJoCo| is itself within the absolute tolerance of 0 (e.g. the gravity torque of a joint
+        whose axis is vertical), where a relative difference means nothing.
       tolerance: the largest max_abs accepted.
       relative_tolerance: where max_abs exceeds tolerance, the largest max_rel accepted.
       samples: how many states were compared.
@@ -110,7 +112,8 @@ def _compare(name: str, unit: str, analytic: np.ndarray, reference: np.ndarray, 
         return Comparison(name, unit, z, z.copy(), tol, 0, rel)
     max_abs = diff.max(axis=0)
     scale = np.abs(reference).max(axis=0)
-    max_rel = np.divide(max_abs, scale, out=np.zeros(n), where=scale > 0)
+    # a reference within the absolute tolerance of 0 is round-off: no relative difference there
+    max_rel = np.divide(max_abs, scale, out=np.full(n, np.nan), where=scale > tol)
     return Comparison(name, unit, max_abs, max_rel, tol, k, rel)
 
 

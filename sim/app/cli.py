@@ -29,14 +29,16 @@ import traceback
 from pathlib import Path
 
 from workcycle.optimizer.base.errors import InputError
-from workcycle.optimizer.base.names import x_form
 from workcycle.optimizer.scenario.loader import ASSETS, SEED_MAX, shipped_scenarios
 from workcycle.optimizer.search.pareto import POINTS
 from workcycle.sim.analysis.regress import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE, default_x, regress
 from workcycle.sim.analysis.robustness import PerturbationRanges, robustness
+from workcycle.sim.app import help as helptext
+from workcycle.sim.app.help import X_UNITS
 from workcycle.sim.jobs import commands as jobs
 from workcycle.sim.jobs import pareto as pareto_job
 from workcycle.sim.jobs import pipeline
+from workcycle.sim.jobs.warmup import warm_up
 from workcycle.sim.outputs import text
 from workcycle.sim.outputs.jsonio import dumps
 from workcycle.sim.outputs.rundir import OutputError, remove_staging
@@ -47,6 +49,9 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_BUG, EXIT_INTERRUPTED = 0
 
 #: Help of every command's scenario argument.
 SCENARIO_HELP = "scenario TOML, or the name of a shipped one (workcycle scenarios); default: paper"
+RESULT_SCENARIO = ", or with --result the scenario.toml of the result's run folder"
+RESULT_HELP = ('JSON file with a key "x": a run\'s result.json (its folder\'s scenario.toml is the default '
+               "scenario), or the output of optimize --json")
 
 
 class UsageError(Exception):
@@ -67,6 +72,17 @@ def _flag(args, field: str) -> str:
     return field
 
 
+def _say(line: str) -> None:
+    """A line of progress on stderr (stdout stays the report, or JSON)."""
+    print(f"workcycle: {line}", file=sys.stderr, flush=True)
+
+
+def _ready(sc) -> None:
+    """Compile the scenario's kernel before the work starts, saying so when it compiles (the
+    first run), so that no progress bar shows an ETA while it does."""
+    warm_up(sc.problem, _say)
+
+
 # -- the commands -----------------------------------------------------------------------------
 def cmd_scenarios(args) -> int:
     """List the shipped scenarios: the names `workcycle run NAME` takes."""
@@ -85,6 +101,7 @@ def cmd_scenarios(args) -> int:
 def cmd_evaluate(args) -> int:
     sc = jobs.load_scenario(args.scenario)
     x = jobs.parse_x(args.x, sc.problem.x_names)
+    _ready(sc)
     r = jobs.evaluation_report(sc, x)
     print(dumps(r) if args.json else text.format_evaluation(sc, r))
     return EXIT_OK
@@ -94,6 +111,7 @@ def cmd_optimize(args) -> int:
     sc = jobs.load_scenario(args.scenario)
     seed = sc.seed if args.seed is None else args.seed
     algorithm = args.algorithm or sc.search.algorithm
+    _ready(sc)
     res, elapsed = jobs.run_search(sc, seed, algorithm, args.particles, args.iterations,
                                    progress=not args.json and sys.stderr.isatty())
     rep = jobs.optimization_report(sc, res, seed, elapsed)
@@ -101,9 +119,38 @@ def cmd_optimize(args) -> int:
     return EXIT_OK if rep["feasible"] else EXIT_FAIL
 
 
+def _result_scenario(args):
+    """The scenario of a command with --result: the one named, else the run folder's own
+    scenario.toml beside the result file (said on stderr), else the paper's."""
+    if args.scenario is None and getattr(args, "result", None) is not None:
+        beside = jobs.scenario_beside(args.result)
+        if beside is not None:
+            _say(f"scenario: {beside} (the result's run folder)")
+            return jobs.load_scenario(beside)
+    return jobs.load_scenario(args.scenario)
+
+
+def _x_of(args, sc):
+    """x from --x, or from --result (checked against the scenario's fingerprint unless
+    --force); None when neither is given."""
+    if args.x is not None:
+        return jobs.parse_x(args.x, sc.problem.x_names)
+    if args.result is None:
+        return None
+    x, made_for = jobs.read_result(args.result, sc.problem.dim)
+    if not args.force:
+        try:
+            jobs.check_fingerprint(sc, made_for)
+        except InputError as e:
+            raise InputError(e.field, f"{e.reason}; --force replays it anyway") from None
+    return x
+
+
 def cmd_regress(args) -> int:
-    sc = jobs.load_scenario(args.scenario)
-    x = jobs.parse_x(args.x, sc.problem.x_names) if args.x is not None else default_x(sc)
+    sc = _result_scenario(args)
+    x = _x_of(args, sc)
+    x = default_x(sc) if x is None else x
+    _ready(sc)
     r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
                 mass_tolerance=args.mass_tolerance, relative_tolerance=args.relative_tolerance)
     print(dumps(r.to_dict()) if args.json else format_regression(r))
@@ -111,21 +158,14 @@ def cmd_regress(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    sc = jobs.load_scenario(args.scenario)
-    if args.x is not None:
-        x = jobs.parse_x(args.x, sc.problem.x_names)
-    else:
-        x, made_for = jobs.read_result(args.result, sc.problem.dim)
-        if not args.force:
-            try:
-                jobs.check_fingerprint(sc, made_for)
-            except InputError as e:
-                raise InputError(e.field, f"{e.reason}; --force replays it anyway") from None
+    sc = _result_scenario(args)
+    x = _x_of(args, sc)
     given = [getattr(args, f"perturb_{k}") for k in ("payload", "damping", "friction", "armature")]
     ranges = None  # the scenario's [uncertainty], or the ranges' defaults where it has none
     if any(v is not None for v in given):
         d = dataclasses.astuple(PerturbationRanges())
         ranges = PerturbationRanges(*[d[i] if v is None else v for i, v in enumerate(given)])
+    _ready(sc)
     report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
     rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
                      open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb is not None else None)
@@ -153,7 +193,7 @@ def _folder_job_args(args):
 def cmd_run(args) -> int:
     sc, seed, out = _folder_job_args(args)
     r = pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
-                     progress=not args.json and sys.stderr.isatty())
+                     progress=not args.json and sys.stderr.isatty(), say=_say)
     print(dumps(r.document) if args.json else text.format_run(sc, r))
     return EXIT_OK if r.chosen is not None else EXIT_FAIL
 
@@ -161,7 +201,7 @@ def cmd_run(args) -> int:
 def cmd_pareto(args) -> int:
     sc, seed, out = _folder_job_args(args)
     r = pareto_job.run(sc, seed, out, points=args.points, plots=args.plots,
-                       progress=not args.json and sys.stderr.isatty())
+                       progress=not args.json and sys.stderr.isatty(), say=_say)
     print(dumps(r.document) if args.json else text.format_front(sc, r))
     return EXIT_OK if r.passed else EXIT_FAIL
 
@@ -212,12 +252,14 @@ def _amount(positive: bool = False, hi: float | None = None):
 def _add_harness_commands(sub) -> None:
     """Register ``regress`` and ``validate``."""
     r = sub.add_parser("regress", help="compare the analytic model with MuJoCo's dynamics",
-                       description="Compare the analytic torque, bias, gravity and mass matrix with "
-                                   "MuJoCo's on x's planned trajectory and on random states. Exit 0 "
-                                   "within tolerance, 1 beyond it.")
-    r.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
-    r.add_argument("--x", help="v1,v2,v3,t1,t2,t3 [rad/s, s] (default: the paper's x* where it fits the scenario, "
-                        "else a synchronised motion)")
+                       **helptext.texts("regress"))
+    r.add_argument("scenario", nargs="?", help=SCENARIO_HELP + RESULT_SCENARIO)
+    rx = r.add_mutually_exclusive_group()
+    rx.add_argument("--x", help=f"the cycle: {X_UNITS} (default: the paper's x* where it fits the scenario, "
+                    "else a synchronised motion)")
+    rx.add_argument("--result", metavar="FILE", help=RESULT_HELP)
+    r.add_argument("--force", action="store_true",
+                   help="take a --result made for another scenario (its fingerprint differs)")
     r.add_argument("--samples", type=_whole_number(0, 1_000_000), default=1000,
                    help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
     r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
@@ -232,14 +274,11 @@ def _add_harness_commands(sub) -> None:
     r.set_defaults(func=cmd_regress)
 
     v = sub.add_parser("validate", help="replay a cycle under torque control in MuJoCo and check it",
-                       description="Replay x in MuJoCo (feed-forward + PD, drives clamped at the torque "
-                                   "limits) and check it against the scenario's [validation] thresholds. "
-                                   "Exit 0 if it passes (and, with --perturb, every perturbed plant "
-                                   "passes), 1 if not, 2 on bad input.")
-    v.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
+                       **helptext.texts("validate"))
+    v.add_argument("scenario", nargs="?", help=SCENARIO_HELP + RESULT_SCENARIO)
     src = v.add_mutually_exclusive_group(required=True)
-    src.add_argument("--x", help=f"{x_form(3)} [rad/s, s] for 3 joints: 2n numbers, 4n with a free shape")
-    src.add_argument("--result", metavar="FILE", help='JSON file with a key "x" (optimize --json, result.json)')
+    src.add_argument("--x", help=f"the cycle: {X_UNITS}")
+    src.add_argument("--result", metavar="FILE", help=RESULT_HELP)
     v.add_argument("--force", action="store_true",
                    help="replay a --result made for another scenario (its fingerprint differs)")
     v.add_argument("--open-loop", action="store_true", help="feed-forward only, no PD (a diagnostic)")
@@ -266,10 +305,7 @@ def _add_harness_commands(sub) -> None:
 def _add_pareto_command(sub) -> None:
     p = sub.add_parser(
         "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
-        description="Sweep the cycle-time cap from just above the shortest cycle the velocity limits "
-                    "allow to a little above the optimum's cycle time, optimise each cap, keep the "
-                    "cycles no other beats in both t_k and f, replay each in MuJoCo and write a run "
-                    "folder. Exit 0 if every front point passes validation, 1 if not, 2 on bad input.")
+        **helptext.texts("pareto"))
     p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     p.add_argument("--points", type=_whole_number(2, 200), default=POINTS,
                    help=f"number of caps swept, >= 2 (default {POINTS})")
@@ -281,36 +317,39 @@ def _add_pareto_command(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="workcycle", description="Optimise a 3R work cycle and prove it in MuJoCo.")
+    p = _Parser(prog="workcycle", description=helptext.description(), epilog=helptext.epilog(),
+                formatter_class=helptext.Formatter)
+    p.add_argument("--version", action="version", version=helptext.version())
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    e = sub.add_parser("evaluate", help="evaluate one decision vector x on the analytic model")
+    e = sub.add_parser("evaluate", help="evaluate one decision vector x on the analytic model",
+                       **helptext.texts("evaluate"))
     e.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
-    e.add_argument("--x", required=True, help=f"{x_form(3)} [rad/s, s] for 3 joints: 2n numbers, 4n with a free shape")
+    e.add_argument("--x", required=True, help=f"the cycle: {X_UNITS}")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     e.set_defaults(func=cmd_evaluate)
 
-    o = sub.add_parser("optimize", help="search the best cycle on the analytic model")
+    o = sub.add_parser("optimize", help="search the best cycle on the analytic model", **helptext.texts("optimize"))
     o.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
-    o.add_argument("--particles", type=_particles,
-                   help="swarm size (the paper's search) or swarm size of each run (default search)")
-    o.add_argument("--iterations", type=_iterations, help="iteration limit")
-    o.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
+    o.add_argument("--particles", type=_particles, help=helptext.PARTICLES_HELP)
+    o.add_argument("--iterations", type=_iterations, help=helptext.ITERATIONS_HELP)
+    o.add_argument("--algorithm", choices=("default", "paper"), help=helptext.ALGORITHM_HELP)
     o.add_argument("--json", action="store_true", help="print one JSON object")
     o.set_defaults(func=cmd_optimize)
 
     u = sub.add_parser("run", help="optimise, validate every candidate in MuJoCo, record, and "
-                       "write a run folder (the main job)")
+                       "write a run folder (the main job)", **helptext.texts("run"))
     u.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     u.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
     u.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
-    u.add_argument("--algorithm", choices=("default", "paper"), help="search algorithm")
+    u.add_argument("--algorithm", choices=("default", "paper"), help=helptext.ALGORITHM_HELP)
     u.add_argument("--plots", action="store_true", help="also write PNG figures (needs workcycle[plots])")
     u.add_argument("--json", action="store_true", help="print result.json instead of the summary")
     u.set_defaults(func=cmd_run)
 
-    s = sub.add_parser("scenarios", help="list the shipped scenarios (workcycle run NAME runs one)")
+    s = sub.add_parser("scenarios", help="list the shipped scenarios (workcycle run NAME runs one)",
+                       **helptext.texts("scenarios"))
     s.add_argument("--json", action="store_true", help="print one JSON list")
     s.set_defaults(func=cmd_scenarios)
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from workcycle.optimizer.arm import backend as arms
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import x_names
@@ -24,8 +25,8 @@ from workcycle.optimizer.scenario import loader as _scenario
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.optimize import optimize
 
-__all__ = ["load_scenario", "parse_x", "read_result", "check_fingerprint",
-           "evaluation_report", "run_search", "optimization_report"]
+__all__ = ["load_scenario", "parse_x", "read_result", "scenario_beside", "check_fingerprint",
+           "task_points", "evaluation_report", "run_search", "optimization_report"]
 
 def load_scenario(path: str | Path | None) -> Scenario:
     """Load a scenario (a path, a shipped name or None for the paper's), reading the arm and
@@ -87,12 +88,24 @@ def read_result(path: str | Path, dim: int = 6, field: str = "result") -> tuple[
     x = data["x"]
     if x is None and isinstance(data.get("validation"), dict) and "x" in data["validation"]:
         x = data["validation"]["x"]  # a run with no passing candidate: the cycle it replayed
+    if isinstance(x, list) and len(x) != dim and all(_finite_number(v) for v in x):
+        raise InputError(field, f"x in {str(p)!r} has {len(x)} numbers, this scenario's x has {dim}: the file "
+                         "was made for another scenario (name it, e.g. the run folder's scenario.toml)")
     if not isinstance(x, list) or len(x) != dim or not all(_finite_number(v) for v in x):
-        raise InputError(field, f"x in {str(p)!r} must be a list of {dim} finite numbers, got {str(x)[:80]}")
+        shown = str(x) if len(str(x)) <= 60 else (f"a list of {len(x)} entries" if isinstance(x, list)
+                                                  else f"a {type(x).__name__}")  # never cut in a number
+        raise InputError(field, f"x in {str(p)!r} must be a list of {dim} finite numbers, got {shown}")
     fp = data.get("fingerprint")
     if fp is not None and not isinstance(fp, str):
         raise InputError(field, f"fingerprint in {str(p)!r} must be a string, got {str(fp)[:80]}")
     return np.array(x, dtype=float), fp
+
+
+def scenario_beside(result: str | Path) -> Path | None:
+    """The scenario a result file was made with, where it sits in a run folder: the folder's
+    ``scenario.toml`` (the fully resolved scenario, written by ``workcycle run``), or None."""
+    beside = Path(result).parent / "scenario.toml"
+    return beside if beside.is_file() else None
 
 
 def check_fingerprint(sc: Scenario, found: str | None, field: str = "result") -> None:
@@ -109,6 +122,25 @@ def check_fingerprint(sc: Scenario, found: str | None, field: str = "result") ->
     if found != own:
         raise InputError(field, f"was made for another scenario (fingerprint {found[:16]!r}, "
                          f"this scenario's is {own[:16]!r})")
+
+
+def task_points(sc: Scenario) -> dict:
+    """Points A and B as given and as solved: "start" and "end" -> {"joints": (n,) [rad]} and,
+    for a Cartesian point, also "point" (3,) [m], "near" (n,) [rad] or "reach" and "elbow"
+    (what chose the solution), "site" (3,) the end effector's position at the solved joints [m],
+    "error" its distance from the point [m] and "moved" (n,) joints minus near [rad]."""
+    out = {}
+    for k, spec in sc.points.items():
+        q = np.array(sc.resolved["task"][k]["joints"], dtype=float)
+        row = {"joints": q}
+        if "point" in spec:
+            site = arms.end_effector(q, sc.problem.arm)
+            row.update({key: spec[key] for key in ("point", "near", "reach", "elbow") if key in spec})
+            row.update(site=site, error=float(np.linalg.norm(site - np.array(spec["point"], dtype=float))))
+            if "near" in spec:
+                row["moved"] = q - np.array(spec["near"], dtype=float)
+        out[k] = row
+    return out
 
 
 def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
@@ -128,6 +160,7 @@ def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
         "effective_torque_limit": pr.effective_torque_limit,
         "feasible": bool(ev.feasible[0]),
         "violations": ev.violations(0),
+        "task": task_points(sc),
         "q_start": pr.q_start,
         "q_end": pr.q_end,
         "path": pr.path,
@@ -170,6 +203,7 @@ def optimization_report(sc: Scenario, res, seed: int, elapsed: float) -> dict:
         "torque_limit": r["torque_limit"],
         "feasible": r["feasible"],
         "violations": r["violations"],
+        "task": r["task"],
         "evaluations": res.evaluations,
         "iterations": res.iterations,
         "status": res.status.name.lower(),

@@ -28,12 +28,10 @@ import numpy as np
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario, fingerprint
 from workcycle.optimizer.search.pareto import (
-    F_RESOLUTION,
     HIGH_MARGIN,
     LOW_MARGIN,
     POINT_EVALUATIONS,
     POINTS,
-    T_RESOLUTION,
     Found,
     SweepCap,
     at_cap,
@@ -41,6 +39,7 @@ from workcycle.optimizer.search.pareto import (
     slopes,
     sweep,
 )
+from workcycle.sim.jobs.warmup import warm_up
 from workcycle.sim.outputs.bundle import write_scenario
 from workcycle.sim.outputs.jsonio import dumps
 from workcycle.sim.outputs.plots import require_matplotlib, write_front_plot
@@ -121,8 +120,10 @@ def validate_front(sc: Scenario, front: list[Found]) -> list[FrontPoint]:
 
 
 def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
-        progress: bool = False) -> ParetoResult:
+        progress: bool = False, say=None) -> ParetoResult:
     """Sweep, validate every front point, write the run folder; see the module docstring.
+
+    ``say`` is called with a line when the kernel compiles first (:func:`warm_up`), or None.
 
     Raises:
       InputError: "points" below 2, or "out" unusable (nothing is written then).
@@ -141,6 +142,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
             sys.stderr.write(line + "\n")
             sys.stderr.flush()
 
+        t_compile = warm_up(sc.problem, say)
         anchor, rows, cycles = sweep(sc, seed, points, log=log if progress else None)
         t_search = time.perf_counter() - t_start
         t0 = time.perf_counter()
@@ -177,10 +179,8 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
             "slopes": slopes(front),
             "sweep": [r.row() for r in rows],
             "anchor": SweepCap(anchor.cap, anchor, None, None).row()["search"],
-            "f_resolution": F_RESOLUTION,
-            "time_resolution_s": T_RESOLUTION,
-            "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
-                          "plots": t_plots, "total": time.perf_counter() - t_start},
+            "timings_s": {"compile": t_compile, "search": t_search - t_compile, "validation": t_validate,
+                          "recording": t_record, "plots": t_plots, "total": time.perf_counter() - t_start},
             "versions": versions(),
             "mjcf_files": mjcf_files,
             "reasons": [f"front point {p.index}: {r}" for p in front for r in p.reasons]

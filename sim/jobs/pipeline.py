@@ -21,6 +21,7 @@ from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.scenario.loader import Scenario, fingerprint, load
 from workcycle.sim.jobs.commands import optimization_report, run_search
 from workcycle.sim.jobs.robust_run import choose_robust, robust_comparison
+from workcycle.sim.jobs.warmup import warm_up
 from workcycle.sim.outputs.bundle import write_scenario
 from workcycle.sim.outputs.jsonio import dumps
 from workcycle.sim.outputs.plots import require_matplotlib, write_plots
@@ -125,8 +126,10 @@ def _replay_candidates(sc: Scenario, xs) -> list[Candidate]:
 
 
 def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
-        plots: bool = False, progress: bool = False) -> RunResult:
+        plots: bool = False, progress: bool = False, say=None) -> RunResult:
     """Optimise, validate, record and write the run folder; see the module docstring.
+
+    ``say`` is called with a line when the kernel compiles first (:func:`warm_up`), or None.
 
     Raises:
       InputError: "out" unusable, or "plots" without matplotlib, before the search.
@@ -137,14 +140,15 @@ def run(sc: Scenario, seed: int, out: Path, algorithm: str | None = None,
         require_matplotlib()
     # the folder is made before the search: an unusable out fails at once
     with RunFolder(out, run_stem(sc.name, seed)) as rf:
-        chosen, cands, doc = _run_in(rf.path, sc, seed, algorithm, plots, progress, t_start)
+        t_compile = warm_up(sc.problem, say)
+        chosen, cands, doc = _run_in(rf.path, sc, seed, algorithm, plots, progress, t_start, t_compile)
         folder = rf.publish()
     doc["folder"] = str(folder)
     return RunResult(folder, chosen, tuple(cands), doc)
 
 
 def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, progress: bool,
-            t_start: float):
+            t_start: float, t_compile: float):
     """The body of :func:`run`, assembling the run in the staging folder ``tmp``."""
     res, t_search = run_search(sc, seed, algorithm, progress=progress)
     search_doc = optimization_report(sc, res, seed, t_search)
@@ -193,13 +197,14 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
         "x": chosen.x if chosen else None,
         "f": chosen.f if chosen else None,
         "cycle_time": chosen.cycle_time if chosen else None,
+        "task": search_doc["task"],
         "validation": shown.report.to_dict() if shown else None,
         "candidates": [c.row() for c in cands],
         "search": {k: v for k, v in search_doc.items() if k != "history"},
         "history": search_doc["history"],
         "paper": paper,
         "robust": robust,
-        "timings_s": {"search": t_search, "validation": t_validate, "recording": t_record,
+        "timings_s": {"compile": t_compile, "search": t_search, "validation": t_validate, "recording": t_record,
                       "plots": t_plots, "total": time.perf_counter() - t_start},
         "versions": versions(),
         "mjcf_files": mjcf_files,

@@ -43,7 +43,7 @@ from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.swarm import IterLog
 from workcycle.sim.recording.palette import BLUE, GREEN, ORANGE, PURPLE, RED, hex_color, joint_color
 
-__all__ = ["write_plots", "write_front_plot", "FILES", "require_matplotlib"]
+__all__ = ["infeasible_band", "write_plots", "write_front_plot", "FILES", "require_matplotlib"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -304,6 +304,18 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     return out
 
 
+def infeasible_band(front: Sequence, rows: Sequence, t_fast: float) -> tuple[float, float] | None:
+    """The cycle times [s] where no feasible cycle was found: from the shortest cycle the
+    velocity limits allow to the front's first point (to the longest cap when the front is
+    empty), or None when that is empty. It ends at the shortest cycle found, never beyond: a
+    search can miss under a cap where a shorter cap's search found one.
+
+    Args: as :func:`write_front_plot`.
+    """
+    end = front[0].cycle_time if front else max([r.cap for r in rows] + [t_fast])
+    return (t_fast, end) if end > t_fast else None
+
+
 def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes: Sequence[dict],
                      t_fast: float) -> Path:
     """Draw the cost-time front: f against t_k with the validation verdicts (top) and df/dt_k
@@ -349,20 +361,24 @@ def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes
                          xytext=(6, 6), fontsize=8)
     top.axvline(t_fast, color="0.3", ls="--", lw=0.9,
                 label=f"shortest cycle the velocity limits allow ({t_fast:.3f} s)")
-    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
-    if misses:
-        # feasible sets shrink with the cap, so no cap below the longest miss has one either
-        top.axvspan(t_fast, max(misses), color="#d62728", alpha=0.07,
-                    label=f"no feasible cycle found under caps <= {max(misses):.3f} s")
+    band = infeasible_band(front, rows, t_fast)
+    if band is not None:
+        top.axvspan(*band, color="#d62728", alpha=0.07,
+                    label=f"no feasible cycle found with t_k < {band[1]:.3f} s")
     shown = [p.f for p in front] + [fd.f for fd in others]
     if shown:
         lo, hi = min(shown), max(shown)
         pad = max(0.08 * (hi - lo), 0.01 * abs(hi), 1e-9)
         top.set_ylim(lo - pad, hi + 3 * pad)  # room above for the legend
+    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
+    if misses:
+        top.plot(misses, [top.get_ylim()[0]] * len(misses), linestyle="none", marker="x", color="#d62728",
+                 ms=7, clip_on=False, zorder=5, label="cap whose own search found no feasible cycle")
     top.ticklabel_format(axis="y", useOffset=False, style="plain")
     top.set_ylabel("cost f [N²·m²·s]")
     top.set_title(f"Cost-time front of scenario {sc.name!r}: {len(front)} point(s), "
-                  f"{sum(p.passed for p in front)} validated in MuJoCo")
+                  f"{sum(p.passed for p in front)} validated in MuJoCo\n"
+                  "(every cycle found that no other is both no longer and no costlier than)", fontsize=10)
     top.grid(alpha=0.3)
     top.legend(fontsize=8, loc="best", framealpha=0.85)
     if len(front) > 1:

@@ -6,16 +6,35 @@ Each takes the report a job returned (:mod:`workcycle.sim.jobs.commands`, :mod:`
 
 from __future__ import annotations
 
+import shlex
+import shutil
+import sys
+from pathlib import Path
+
 from workcycle.optimizer.base.names import x_form
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.pareto import STOP_AFTER_INFEASIBLE
 
-__all__ = ["title", "verdict_line", "format_evaluation", "format_optimization", "format_run", "format_front"]
+__all__ = ["viewer_command", "task_lines", "title", "verdict_line", "format_evaluation", "format_optimization",
+           "format_run", "format_front"]
 
 
 def _printable(text: str) -> str:
     """text as it can be shown on a terminal: control characters escaped."""
     return text if text.isprintable() else text.encode("unicode_escape").decode("ascii")
+
+
+def viewer_command() -> str:
+    """How to start the Rerun viewer from any shell: ``rerun`` where it is on PATH as this
+    interpreter's own, else the full path of the one installed beside this interpreter (a venv
+    that is not active), else ``python -m rerun`` with this interpreter."""
+    beside = Path(sys.executable).parent / "rerun"
+    found = shutil.which("rerun")
+    if found is not None and beside.exists() and Path(found).resolve() == beside.resolve():
+        return "rerun"
+    if beside.exists():
+        return shlex.quote(str(beside))
+    return f"{shlex.quote(sys.executable)} -m rerun"
 
 
 def title(sc: Scenario) -> str:
@@ -31,12 +50,35 @@ def verdict_line(r: dict) -> str:
     return f"verdict: infeasible ({viol})"
 
 
+def _angles(q) -> str:
+    return "[" + ", ".join(f"{a:.4f}" for a in q) + "]"
+
+
+def task_lines(task: dict) -> list[str]:
+    """One line per Cartesian task point: the point, what chose the solution, and the joint
+    angles solved (task: :func:`workcycle.sim.jobs.commands.task_points`)."""
+    out = []
+    for k, row in task.items():
+        if "point" not in row:
+            continue
+        point = ", ".join(f"{a:g}" for a in row["point"])
+        how = (f"near {_angles(row['near'])}" if "near" in row
+               else f"reach {row['reach']:+d}, elbow {row['elbow']:+d}")
+        line = (f"task.{k}: point ({point}) m from {how} -> joints {_angles(row['joints'])} rad"
+                f" (site {row['error']:.2g} m from the point")
+        if "moved" in row:
+            j = int(abs(row["moved"]).argmax())
+            line += f"; largest change from near: joint {j + 1} by {row['moved'][j]:+.4f} rad"
+        out.append(line + ")")
+    return out
+
+
 def format_evaluation(sc: Scenario, r: dict) -> str:
     """The table printed by `workcycle evaluate` (r: :func:`workcycle.sim.jobs.commands.evaluation_report`),
     one line per joint: n is the length of ``r["torque_limit"]``."""
     x, n = r["x"], len(r["torque_limit"])
     lines = [
-        title(sc),
+        title(sc), *task_lines(r["task"]),
         "joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i",
     ]
     for i in range(n):
@@ -56,6 +98,7 @@ def format_optimization(sc: Scenario, rep: dict) -> str:
     lines = [
         f"scenario {sc.name}, algorithm {rep['algorithm']}, seed {rep['seed']}: "
         f"{rep['evaluations']} evaluations in {rep['elapsed_s']:.2f} s ({rep['stop_reason']})",
+        *task_lines(rep["task"]),
         "x = " + ",".join(f"{a:.6g}" for a in x) + f"   ({form} [rad/s, s])",
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
         "peak |M| / limit [N·m]: " + "   ".join(
@@ -98,6 +141,7 @@ def format_run(sc: Scenario, r) -> str:
     d = r.document
     lines = [f"scenario {sc.name}, seed {d['seed']}, algorithm {d['algorithm']}: "
              f"{d['search']['evaluations']} evaluations, {len(r.candidates)} candidates replayed"]
+    lines += task_lines(d["task"])
     for c in r.candidates:
         verdict = "passed" if c.passed else "FAILED: " + "; ".join(c.reasons)
         lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
@@ -125,10 +169,11 @@ def format_run(sc: Scenario, r) -> str:
             lines.append(f"  {'ok  ' if ch['passed'] else 'FAIL'} {ch['check']:<17} {val}{thr}"
                          f"  {ch['detail']}")
     t = d["timings_s"]
-    lines.append(f"time: search {t['search']:.2f} s, validation {t['validation']:.2f} s, "
+    lines.append(f"time: kernel {t['compile']:.2f} s, search {t['search']:.2f} s, validation {t['validation']:.2f} s, "
                  f"recording {t['recording']:.2f} s, total {t['total']:.2f} s")
     lines.append(f"run folder: {r.folder}")
-    lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: rerun {r.folder / 'recording.rrd'})")
+    lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: {viewer_command()} "
+                 f"{shlex.quote(str(r.folder / 'recording.rrd'))})")
     if r.chosen is not None:
         lines.append("verdict: passed")
     elif d.get("robust") and "no candidate passed every plant of the box" in d["reasons"]:
@@ -148,9 +193,9 @@ def format_front(sc: Scenario, r) -> str:
     lines = [
         f"scenario {sc.name}, seed {d['seed']}: {d['points']} caps t^(k) from {rg['cap_lo']:.4f} to "
         f"{rg['cap_hi']:.4f} s, default search, {d['budget']['point_evaluations']} evaluations per cap",
-        f"  shortest cycle the velocity limits allow: {rg['shortest_cycle']:.4f} s; optimum under the "
-        f"scenario's cap of {rg['scenario_cap']:g} s: "
-        + (f"f {d['anchor']['f']:.2f} at t_k {opt:.4f} s" if opt is not None else "none feasible"),
+        f"  shortest cycle the velocity limits allow: {rg['shortest_cycle']:.4f} s; the search under the "
+        f"scenario's own cap of {rg['scenario_cap']:g} s (the anchor) found "
+        + (f"f {d['anchor']['f']:.2f} at t_k {opt:.4f} s" if opt is not None else "no feasible cycle"),
         "sweep (longest cap searched first):",
         "   cap [s]   this cap's search                      best front point under the cap",
     ]
@@ -165,7 +210,12 @@ def format_front(sc: Scenario, r) -> str:
         best = "–" if row.best is None else f"#{row.best}  f {row.best_f:.2f}"
         lines.append(f"  {row.cap:8.4f}   {what:<38} {best}")
     sl = d["slopes"]
-    lines.append(f"front: {len(r.front)} point(s), t_k increasing and f decreasing; each replayed in MuJoCo")
+    lines.append(f"front: {len(r.front)} point(s), every cycle found that no other is both no longer and no "
+                 "costlier than; t_k increasing, f decreasing; each replayed in MuJoCo")
+    if r.front:
+        last = r.front[-1]
+        lines.append(f"  the cheapest cycle any search found is its last point: f {last.f:.2f} at t_k "
+                     f"{last.cycle_time:.4f} s")
     n = sc.problem.n
     peak_head = "peak " + ", ".join(f"|M{i + 1}|" for i in range(n)) + " [N·m]"
     width = max(len(peak_head), 8 * n - 2)  # n numbers of 6 characters, 2 between them
@@ -205,6 +255,8 @@ def format_front(sc: Scenario, r) -> str:
                  f"validation {t['validation']:.2f} s, recording {t['recording']:.2f} s, "
                  f"plots {t['plots']:.2f} s, total {t['total']:.2f} s")
     lines.append(f"run folder: {r.folder}")
+    lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: {viewer_command()} "
+                 f"{shlex.quote(str(r.folder / 'recording.rrd'))})")
     lines.append("verdict: " + ("passed (every front point validated in MuJoCo)" if r.passed else
                                 "FAILED: " + "; ".join(d["reasons"])))
     return "\n".join(lines)

@@ -3,6 +3,8 @@ the command line prints where ``--json`` is not given."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from workcycle.optimizer.base.names import x_form
 from workcycle.sim.analysis.regress import RegressionReport
 from workcycle.sim.analysis.robustness import RobustnessReport
@@ -76,9 +78,12 @@ def format_regression(r: RegressionReport) -> str:
         lines.append(f"{label} ({first.samples} samples)      max |diff| per joint{gap}max rel. diff per joint")
         for c in group.values():
             abs_ = "  ".join(f"{v:9.2e}" for v in c.max_abs)
-            rel = "  ".join(f"{v:9.2e}" for v in c.max_rel)
+            rel = "  ".join(f"{v:9.2e}" if np.isfinite(v) else f"{'–':>9}" for v in c.max_rel)
             flag = "ok" if c.passed else f"BEYOND {c.tolerance:g}"
             lines.append(f"  {c.name:<12} [{c.unit:>5}]  {abs_}   {rel}   {flag}")
+    if any(not np.all(np.isfinite(c.max_rel)) for c in [*r.trajectory.values(), *r.random.values()]):
+        lines.append("(–: MuJoCo's value is within the absolute tolerance of 0 on that joint, e.g. no gravity "
+                     "torque about a vertical axis, so no relative difference is given)")
     lines.append(f"max_abs_error = {r.max_abs_error:.3e} N·m (tolerance {r.tolerance:g}), "
                  f"mass matrix {r.max_mass_matrix_error:.3e} kg·m² (tolerance {r.mass_tolerance:g})")
     lines.append("verdict: " + ("passed" if r.passed else "FAILED"))

@@ -193,7 +193,9 @@ def _log_sweep_charts(rec, rows) -> None:
         traces.append(Trace([r.cap for r in feas], [r.found.f for r in feas], "this cap's search", _SEARCH_COLOR,
                             width=0.0, marker=_SEARCH_MARKER))
     misses = [r.cap for r in searched if not r.found.feasible]
-    note = (f"no feasible cycle under caps ≤ {max(misses):.3f} s" if misses else "")
+    bare = [r.cap for r in rows if r.best is None]  # no cycle found is admissible under these caps
+    note = ", ".join(([f"no cycle found is admissible under caps ≤ {max(bare):.3f} s"] if bare else [])
+                     + ([f"{len(misses)} cap(s) whose own search found none"] if misses else []))
     log_chart(rec, "sweep/chart_f", traces, x_name="cap t^(k) [s]", y_name="f [N²·m²·s]", pad=_PAD, note=note,
               x_range=(min(caps), max(caps)))
     traces = [Trace([min(caps), max(caps)], [min(caps), max(caps)], "t_k = cap", GREY, width=1.0)]
