@@ -76,8 +76,10 @@ def _without_matplotlib(monkeypatch):
 
 
 def _is_missing_matplotlib(e):
-    return (isinstance(e, InputError) and (e.field, e.reason) == ("plots", "needs matplotlib; install workcycle[plots]")
-            and str(e) == "plots: needs matplotlib; install workcycle[plots]")
+    reason = ("needs matplotlib, an optional extra: pip install matplotlib, or install workcycle with its plots "
+              "extra (README, Installing)")
+    return (isinstance(e, InputError) and (e.field, e.reason) == ("plots", reason)
+            and str(e) == f"plots: {reason}")
 
 
 def test_missing_matplotlib_is_bad_input_about_plots(inputs, tmp_path, monkeypatch):

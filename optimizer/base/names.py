@@ -7,7 +7,7 @@ shape it also holds each joint's jerk time and constant-acceleration time, (ta1.
 
 from __future__ import annotations
 
-__all__ = ["constraint_names", "joint_count", "x_form", "x_names"]
+__all__ = ["constraint_names", "constraint_unit", "joint_count", "x_form", "x_names"]
 
 
 def x_names(n: int, shape_free: bool = False) -> tuple[str, ...]:
@@ -36,7 +36,20 @@ def constraint_names(shape_free: bool = False, n: int = 3) -> tuple[str, ...]:
     (the paper's 18 for its 3 joints), then, when the profile's shape is free, 5n more on t_a,
     t_z and the jerk."""
     joints = range(1, n + 1)
-    forms = ["v{} >= 0", "v{} <= v_max", "t{} >= 0", "t{} <= t_max", "|M{}| <= M_max", "t_d{} > 0"]
-    if shape_free:
-        forms += ["t_a{} >= t_a,min", "t_a{} <= t_a,max", "t_z{} >= 0", "t_z{} <= t_z,max", "jerk{} <= j_max"]
+    forms = [form for form, _ in _FORMS[:6]] + ([form for form, _ in _FORMS[6:]] if shape_free else [])
     return tuple(form.format(i) for form in forms for i in joints)
+
+
+#: Each constraint's form and the unit of its σ_k (what it is broken by).
+_FORMS = (("v{} >= 0", "rad/s"), ("v{} <= v_max", "rad/s"), ("t{} >= 0", "s"), ("t{} <= t_max", "s"),
+          ("|M{}| <= M_max", "N·m"), ("t_d{} > 0", "s"), ("t_a{} >= t_a,min", "s"), ("t_a{} <= t_a,max", "s"),
+          ("t_z{} >= 0", "s"), ("t_z{} <= t_z,max", "s"), ("jerk{} <= j_max", "rad/s³"))
+
+
+def constraint_unit(name: str) -> str:
+    """The unit of a constraint's value σ_k, by its name (:func:`constraint_names`)."""
+    for form, unit in _FORMS:
+        head, tail = form.split("{}")
+        if name.startswith(head) and name.endswith(tail) and name[len(head):len(name) - len(tail)].isdigit():
+            return unit
+    raise ValueError(f"name: not a constraint name, got {name!r}")

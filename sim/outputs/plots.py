@@ -62,10 +62,13 @@ def require_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise InputError("plots", "needs matplotlib; install workcycle[plots]") from None
+        raise InputError("plots", "needs matplotlib, an optional extra: pip install matplotlib, or install "
+                         "workcycle with its plots extra (README, Installing)") from None
 
 
 _DPI = 120
+#: Front points closer than this share of the t_k axis get one f label between them.
+_LABEL_GAP = 0.03
 _LIMIT_COLOR = hex_color(RED)
 # Fig. 6's legend stays inside the axes for up to this many joints; for more, it stands to the
 # right of them, which end at this fraction of the figure's width.
@@ -356,7 +359,16 @@ def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes
             if sel:
                 top.scatter([p.cycle_time for p in sel], [p.f for p in sel], s=45, zorder=4,
                             marker=style["marker"], color=style["color"], label=style["label"])
+        # one label per cluster of points closer than _LABEL_GAP of the axis: the cluster's last
+        # (cheapest), so that near-copies do not print over each other
+        span = max([r.cap for r in rows] + [front[-1].cycle_time]) - min(t_fast, front[0].cycle_time)
+        labelled: list = []
         for p in front:
+            if labelled and p.cycle_time - labelled[-1].cycle_time < _LABEL_GAP * span:
+                labelled[-1] = p
+            else:
+                labelled.append(p)
+        for p in labelled:
             top.annotate(f"{p.f:.0f}", (p.cycle_time, p.f), textcoords="offset points",
                          xytext=(6, 6), fontsize=8)
     top.axvline(t_fast, color="0.3", ls="--", lw=0.9,

@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from workcycle.optimizer.base.names import x_form
+from workcycle.optimizer.base.names import constraint_unit, x_form
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.pareto import STOP_AFTER_INFEASIBLE
 
@@ -46,8 +46,8 @@ def verdict_line(r: dict) -> str:
     """The analytic verdict of a report with keys feasible and violations."""
     if r["feasible"]:
         return "verdict: feasible"
-    viol = ", ".join(f"{k} by {v:.4g}" for k, v in r["violations"].items())
-    return f"verdict: infeasible ({viol})"
+    viol = ", ".join(f"{k} by {v:.4g} {constraint_unit(k)}" for k, v in r["violations"].items())
+    return f"verdict: infeasible: it breaks {viol}"
 
 
 def _angles(q) -> str:

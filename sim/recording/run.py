@@ -133,6 +133,10 @@ _AXIS_COLORS = ((230, 80, 80), (80, 200, 80), (90, 140, 255))
 # simulated ones, which they would otherwise hide (the two agree closely).
 _WIDTH_PLANNED, _WIDTH_SIMULATED, _WIDTH_LIMIT = 4.0, 1.5, 1.0
 
+#: The required torque is said to lie on the analytic line when they differ by less than this
+#: share of the peak (about a pixel of the plot's height).
+_SAME_LINE = 2e-3
+
 # Units of the small quantities: tracking errors in µrad and µm, torque differences in mN·m, so
 # that their tick labels read 0.1, 0.2 rather than 0.000 0001.
 _MICRO, _MILLI = 1e6, 1e3
@@ -234,8 +238,12 @@ def _log_torques(rec, t, time, replay) -> None:
               "required": _REQUIRED_COLOR}
     for i, j in enumerate(joint_keys(len(limit))):
         peak = float(np.max(np.abs(arrays["required"][:, i])))
-        names = {"analytic": "analytic (plan)", "commanded": "commanded", "applied": "applied",
-                 "required": f"required: peak {peak:.4g}"}
+        gap = float(np.max(np.abs(arrays["required"][:, i] - arrays["analytic"][:, i])))
+        # the required torque usually lies on the analytic one: the legend says so, as the
+        # thin line drawn over the wide one is all that shows of the two
+        names = {"analytic": "analytic (plan), wide", "commanded": "commanded", "applied": "applied",
+                 "required": f"required, thin: peak {peak:.4g}" + (f"; on the analytic line (within {gap:.2g})"
+                                                                  if gap < _SAME_LINE * max(peak, 1.0) else "")}
         for kind, a in arrays.items():
             log_series(rec, f"torque/{j}/{kind}", [t], a[:, i], names[kind], colors[kind], width=widths[kind])
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
@@ -398,6 +406,6 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         log_candidates(rec, cands, replay, n, shape_free)
         if robust is not None:
             log_robustness(rec, scenario, replay, robust)
-        rec.log("summary", rr.TextDocument(summary_markdown(scenario, replay, len(history), cands),
+        rec.log("summary", rr.TextDocument(summary_markdown(scenario, replay, history, cands),
                                            media_type=rr.MediaType.MARKDOWN), static=True)
     return path

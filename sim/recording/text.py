@@ -63,14 +63,14 @@ def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_fr
     return "\n".join(lines) + "\n"
 
 
-def summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
+def summary_markdown(scenario, replay, history, cands: list[dict]) -> str:
     """The summary of the replayed cycle: its x, t_k, peak torques and tracking errors per joint.
 
     Args:
       scenario: its ``name``, ``description`` and ``problem.n`` (the number of joints n).
       replay: ``x`` (2n,) or (4n,) [rad/s, s], ``time`` (T,) [s], ``cycle_time`` [s],
         ``torque_limit`` (n,) [N·m], ``tau_applied`` (T, n) [N·m], ``q_sim``/``q_plan`` (T, n) [rad].
-      n_hist: the number of search iterations.
+      history: the search's IterLog entries (``iteration``, ``evaluations``), in order; may be empty.
       cands: the candidates (``passed`` of each is counted).
     """
     x = np.asarray(replay.x, dtype=float)
@@ -91,10 +91,13 @@ def summary_markdown(scenario, replay, n_hist: int, cands: list[dict]) -> str:
         "- peak applied torque / limit [N·m]: "
         + ", ".join(f"{p:.3f} / {m:g}" for p, m in zip(peak, limit, strict=True)),
         "- max tracking error [rad]: " + ", ".join(f"{e:.2e}" for e in track),
-        f"- search: {n_hist} iterations; candidates: {len(cands)}, "
-        f"{sum(bool(c['passed']) for c in cands)} passed",
+        (f"- search: {history[-1].evaluations} evaluations of the objective in {history[-1].iteration} "
+         "iterations" if history else "- search: none (the cycle was given)")
+        + f"; candidates: {len(cands)}, {sum(bool(c['passed']) for c in cands)} passed",
         "",
-        "The arm and the series play on the `time` timeline: ▶ at the bottom left.",
+        "The arm and the series play on the `time` timeline: ▶ at the bottom left. The cycle ends at "
+        f"t_k = {replay.cycle_time:.3f} s; the time axes run on past it, where the arm holds at B, to leave "
+        "room for the legends.",
     ]
     return "\n".join(lines) + "\n"
 
