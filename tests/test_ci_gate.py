@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from workcycle.optimizer.base.names import entry_text
+
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
 
 
@@ -35,4 +37,5 @@ def test_the_readme_ci_gate_block_runs_as_written(tmp_path):
     # validate and regress took the run folder's scenario, and said so
     assert r.stderr.count(f"scenario: {folder / 'scenario.toml'}".replace(str(tmp_path) + "/", "")) == 2
     assert "verdict: passed" in r.stdout
-    assert "x = " + ", ".join(f"{v:g}" for v in verdict["x"]) in r.stdout  # regress checked that cycle
+    shown = ", ".join(entry_text(v, "g") for v in verdict["x"])
+    assert f"analytic model against MuJoCo: x = {shown};" in r.stdout  # regress checked that cycle

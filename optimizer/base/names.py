@@ -7,7 +7,7 @@ shape it also holds each joint's jerk time and constant-acceleration time, (ta1.
 
 from __future__ import annotations
 
-__all__ = ["constraint_names", "constraint_unit", "joint_count", "x_form", "x_names"]
+__all__ = ["NEGLIGIBLE", "constraint_names", "constraint_unit", "entry_text", "joint_count", "x_form", "x_names"]
 
 
 def x_names(n: int, shape_free: bool = False) -> tuple[str, ...]:
@@ -53,3 +53,14 @@ def constraint_unit(name: str) -> str:
         if name.startswith(head) and name.endswith(tail) and name[len(head):len(name) - len(tail)].isdigit():
             return unit
     raise ValueError(f"name: not a constraint name, got {name!r}")
+
+
+#: An entry of x smaller than this in magnitude [rad/s or s] is shown as 0: the search's
+#: round-off (a start time of 1e-9 s, a velocity of 1e-16 rad/s of a joint that barely moves),
+#: a thousandth of the replay's 1 ms step and far below what the printed digits carry.
+NEGLIGIBLE = 1e-6
+
+
+def entry_text(value: float, spec: str = ".6g") -> str:
+    """An entry of x as reports show it: ``format(value, spec)``, or "0" when it is negligible."""
+    return "0" if abs(value) < NEGLIGIBLE else format(value, spec)

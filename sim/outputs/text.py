@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from workcycle.optimizer.base.names import constraint_unit, x_form
+from workcycle.optimizer.base.names import constraint_unit, entry_text, x_form
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.pareto import STOP_AFTER_INFEASIBLE
 
@@ -78,7 +78,7 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
     one line per joint: n is the length of ``r["torque_limit"]``."""
     x, n = r["x"], len(r["torque_limit"])
     lines = [
-        title(sc), *task_lines(r["task"]),
+        title(sc), *task_lines(r.get("task", {})),
         "joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i",
     ]
     for i in range(n):
@@ -98,8 +98,8 @@ def format_optimization(sc: Scenario, rep: dict) -> str:
     lines = [
         f"scenario {sc.name}, algorithm {rep['algorithm']}, seed {rep['seed']}: "
         f"{rep['evaluations']} evaluations in {rep['elapsed_s']:.2f} s ({rep['stop_reason']})",
-        *task_lines(rep["task"]),
-        "x = " + ",".join(f"{a:.6g}" for a in x) + f"   ({form} [rad/s, s])",
+        *task_lines(rep.get("task", {})),
+        "x = " + ",".join(entry_text(a) for a in x) + f"   ({form} [rad/s, s])",
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
         "peak |M| / limit [N·m]: " + "   ".join(
             f"M{i + 1} {p:.4f} / {lim:g}"
@@ -141,14 +141,14 @@ def format_run(sc: Scenario, r) -> str:
     d = r.document
     lines = [f"scenario {sc.name}, seed {d['seed']}, algorithm {d['algorithm']}: "
              f"{d['search']['evaluations']} evaluations, {len(r.candidates)} candidates replayed"]
-    lines += task_lines(d["task"])
+    lines += task_lines(d.get("task", {}))
     for c in r.candidates:
         verdict = "passed" if c.passed else "FAILED: " + "; ".join(c.reasons)
         lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
     if r.chosen is not None:
         c = r.chosen
         form = x_form(sc.problem.n, sc.problem.shape_free)
-        lines.append("chosen x = " + ",".join(f"{a:.6g}" for a in c.x) + f"   ({form} [rad/s, s])")
+        lines.append("chosen x = " + ",".join(entry_text(a) for a in c.x) + f"   ({form} [rad/s, s])")
         lines.append(f"chosen f = {c.f:.2f}, t_k = {c.cycle_time:.3f} s")
     if d["paper"]:
         p = d["paper"]
@@ -172,8 +172,8 @@ def format_run(sc: Scenario, r) -> str:
     lines.append(f"time: kernel {t['compile']:.2f} s, search {t['search']:.2f} s, validation {t['validation']:.2f} s, "
                  f"recording {t['recording']:.2f} s, total {t['total']:.2f} s")
     lines.append(f"run folder: {r.folder}")
-    lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: {viewer_command()} "
-                 f"{shlex.quote(str(r.folder / 'recording.rrd'))})")
+    lines.append(f"recording:  {Path(r.folder) / 'recording.rrd'}   (open with: {viewer_command()} "
+                 f"{shlex.quote(str(Path(r.folder) / 'recording.rrd'))})")
     if r.chosen is not None:
         lines.append("verdict: passed")
     elif d.get("robust") and "no candidate passed every plant of the box" in d["reasons"]:
@@ -255,8 +255,8 @@ def format_front(sc: Scenario, r) -> str:
                  f"validation {t['validation']:.2f} s, recording {t['recording']:.2f} s, "
                  f"plots {t['plots']:.2f} s, total {t['total']:.2f} s")
     lines.append(f"run folder: {r.folder}")
-    lines.append(f"recording:  {r.folder / 'recording.rrd'}   (open with: {viewer_command()} "
-                 f"{shlex.quote(str(r.folder / 'recording.rrd'))})")
+    lines.append(f"recording:  {Path(r.folder) / 'recording.rrd'}   (open with: {viewer_command()} "
+                 f"{shlex.quote(str(Path(r.folder) / 'recording.rrd'))})")
     lines.append("verdict: " + ("passed (every front point validated in MuJoCo)" if r.passed else
                                 "FAILED: " + "; ".join(d["reasons"])))
     return "\n".join(lines)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workcycle.optimizer.base.names import x_form
+from workcycle.optimizer.base.names import entry_text, x_form
 from workcycle.sim.analysis.regress import RegressionReport
 from workcycle.sim.analysis.robustness import RobustnessReport
 from workcycle.sim.validate.checks import Check, ValidationReport
@@ -26,7 +26,7 @@ def format_validation(r: ValidationReport, title: str = "") -> str:
     if title:
         lines.append(title)
     lines += [
-        (f"x = {', '.join(f'{v:g}' for v in r.x)} ({x_form(n, len(r.x) == 4 * n)} [rad/s, s])   "
+        (f"x = {', '.join(entry_text(v, 'g') for v in r.x)} ({x_form(n, len(r.x) == 4 * n)} [rad/s, s])   "
          f"t_k = {r.cycle_time:.4f} s   "
         f"step {r.settings.timestep * 1e3:g} ms (RK4)   {mode}   {plant} (payload {r.plant.arm.payload:g} kg)"),
         "joint   max tracking [rad]   peak required / limit [N·m]   peak commanded [N·m]",
@@ -70,7 +70,7 @@ def format_robustness(rb: RobustnessReport) -> str:
 
 def format_regression(r: RegressionReport) -> str:
     """The human-readable report of ``workcycle regress``."""
-    lines = [(f"analytic model against MuJoCo: x = {', '.join(f'{v:g}' for v in r.x)}; "
+    lines = [(f"analytic model against MuJoCo: x = {', '.join(entry_text(v, 'g') for v in r.x)}; "
              f"{r.samples} random states, seed {r.seed}")]
     for label, group in (("trajectory", r.trajectory), ("random states", r.random)):
         first = next(iter(group.values()))

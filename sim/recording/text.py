@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from workcycle.optimizer.base.names import x_names
+from workcycle.optimizer.base.names import entry_text, x_names
 
 __all__ = ["candidates_markdown", "search_markdown", "summary_markdown"]
 
@@ -23,7 +23,7 @@ def _fmt(v, spec=".4g") -> str:
 
 
 def _joined(values, spec) -> str:
-    return ", ".join(format(v, spec) for v in values)
+    return ", ".join(entry_text(v, spec) for v in values)
 
 
 def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_free: bool) -> str:
