@@ -72,8 +72,7 @@ def _fake_problem(seconds: float):
         while time.process_time() < end:
             pass
 
-    return SimpleNamespace(bounds=lambda: (np.zeros(6), np.ones(6)), n=3, arm=arm, coefficients=np.zeros(1),
-                           evaluate=evaluate)
+    return SimpleNamespace(bounds=lambda: (np.zeros(6), np.ones(6)), n=3, arm=arm, evaluate=evaluate)
 
 
 def test_a_compilation_is_said_aloud_and_a_cache_load_is_not():

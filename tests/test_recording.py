@@ -44,7 +44,7 @@ EXPECTED_ENTITIES = (
     + [f"/tracking/q_error/j{i}" for i in (1, 2, 3)] + ["/tracking/q_error/zero", "/tracking/ee_error"]
     + ["/world/arm/links", "/world/arm/joints", "/world/path/planned", "/world/path/simulated",
        "/world/path/joint3", "/world/points/A", "/world/points/B", "/world/poses/A", "/world/poses/B",
-       "/world/labels", "/world/scale", "/world/axes"]
+       "/world/labels", "/world/scale", "/world/axes", "/world/margin"]
     + [f"/search/{k}" for k in ("best_f", "best_penalty", "best_violation", "spread", "best_feasible",
                                 "evaluations", "phase", "summary")]
     + [f"/search/best_x/{k}" for k in ("v1", "v2", "v3", "t1", "t2", "t3")]

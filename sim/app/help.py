@@ -49,7 +49,7 @@ PROGRAM = ("Optimise the work cycle of a serial robot arm (the paper's 3R arm, o
            "joints read from an MJCF) and prove each result in a torque-controlled MuJoCo replay. "
            "Units are SI: angles in rad, times in s, torques in N·m, the cost f in N²·m²·s. "
            "The first command that evaluates a cycle compiles the objective kernel once (about "
-           f"{COMPILE_ESTIMATE_S['closed form']} s for the 3R arm, {COMPILE_ESTIMATE_S['chain']} s for a chain; "
+           f"{COMPILE_ESTIMATE_S['closed_form']} s for the 3R arm, {COMPILE_ESTIMATE_S['chain']} s for a chain; "
            "numba caches it) and says so.")
 
 #: command -> (description, exit statuses particular to it).

@@ -28,14 +28,15 @@ __all__ = ["ANNOUNCE_AFTER_CPU", "COMPILE_ESTIMATE_S", "warm_up"]
 #: loading takes about 0.5 s of CPU, compiling 24 s or more. CPU time, not wall time, so that a
 #: busy machine does not make a cache load look like a compilation.
 ANNOUNCE_AFTER_CPU = 2.0
-#: What a compilation takes on one idle core [s], by the kind of kernel (see the module docstring).
-COMPILE_ESTIMATE_S = {"closed form": 25, "chain": 40}
+#: What a compilation takes on one idle core [s], by the kernel's torque back end
+#: (:func:`workcycle.optimizer.arm.backend.torque_backend`; see the module docstring).
+COMPILE_ESTIMATE_S = {"closed_form": 25, "chain": 40}
 #: How often the watcher looks at the CPU time [s].
 _POLL = 0.2
 
 
 def _estimate(problem: Problem) -> int:
-    return COMPILE_ESTIMATE_S["closed form" if problem.coefficients is not None else "chain"]
+    return COMPILE_ESTIMATE_S[arms.torque_backend(problem.arm)]
 
 
 def warm_up(problem: Problem, say=None) -> float:

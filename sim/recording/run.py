@@ -73,6 +73,8 @@ required torque, the smallest margin and when, the largest difference and tracki
 * ``world/scale``: a scale bar on the floor under the middle of the end-effector path, along x
   (LineStrips3D, its length as its label);
   ``world/axes``: the base frame's x, y and z axes (Arrows3D).
+* ``world/margin``: static Points3D, invisible: the corners of the scene's box widened by
+  :data:`_MARGIN`, so that the view frames the labels of A and B whole.
 
 Search and candidates: see :mod:`workcycle.sim.recording.search` (``search/...``, ``candidates/...``).
 
@@ -109,6 +111,10 @@ ARM_FRAME_PERIOD = 0.010
 #: Share of the replay's duration that the reference lines run on past its last step: the free
 #: band at the right of each plot, where the legend sits (top right) without covering data.
 GUTTER = 0.35
+
+#: The 3D view frames the scene with this share of its size to spare on each side, room for the
+#: labels of A and B (which the viewer centres on their points).
+_MARGIN = 0.2
 
 # The 3D view's grid spacing [m] (the view's name says it; the scale bar gives a length too).
 _GRID_SPACING = 0.5
@@ -350,7 +356,20 @@ def _log_world(rec, time, scenario, replay) -> None:
                 static=True)
         rec.log(f"world/poses/{name}", rr.LineStrips3D([arm_model.skeleton(np.asarray(q, dtype=float), arm)],
                                                        radii=[_R_POSE], colors=[_POSE_COLOR]), static=True)
-    _log_scale(rec, np.concatenate([planned, last_joint, pts.reshape(-1, 3)]), planned)
+    scene = np.concatenate([planned, last_joint, pts.reshape(-1, 3)])
+    _log_scale(rec, scene, planned)
+    _log_margin(rec, scene)
+
+
+def _log_margin(rec, points: np.ndarray) -> None:
+    """Invisible corners a share :data:`_MARGIN` beyond the scene's box (points (m, 3) [m]): the
+    view frames them too, so that the labels of points at the box's edge (A, B) are not cut off
+    at the panel's edge."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    pad = _MARGIN * float(np.max(hi - lo))
+    corners = np.array([[x, y, z] for x in (lo[0] - pad, hi[0] + pad) for y in (lo[1] - pad, hi[1] + pad)
+                        for z in (lo[2], hi[2] + pad)])
+    rec.log("world/margin", rr.Points3D(corners, radii=[-0.01], colors=[(0, 0, 0, 0)]), static=True)
 
 
 def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog],
