@@ -78,7 +78,7 @@ def _fake_problem(seconds: float):
 def test_a_compilation_is_said_aloud_and_a_cache_load_is_not():
     said: list[str] = []
     warm_up(_fake_problem(ANNOUNCE_AFTER_CPU + 0.8), said.append)
-    assert said[0] == ("compiling the kernel, once, about 25 s on a free core (numba caches it; later runs "
+    assert said[0] == ("compiling the kernel, once, about 30 s on a free core (numba caches it; later runs "
                        "start at once)")
     assert said[1].startswith("compiled in ") and len(said) == 2
     said.clear()

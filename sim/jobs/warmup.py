@@ -8,7 +8,7 @@ progress bar and its ETA start only once the kernel is ready, and says what it i
 takes longer than loading from the cache does, on a terminal or not.
 
 Measured with an empty ``NUMBA_CACHE_DIR``, as on a fresh machine (the CPU time of one core, so
-the wall time of an idle machine): the 3R arm's kernel 24 s, a chain's (the UR5e) 28 s plus 13 s
+the wall time of an idle machine): the 3R arm's kernel 29 s, a chain's (the UR5e) 54 s plus 12 s
 for its dynamics. Loading both from the cache takes about 0.5 s of CPU.
 """
 
@@ -25,12 +25,12 @@ from workcycle.optimizer.problem.objective import Problem
 __all__ = ["ANNOUNCE_AFTER_CPU", "COMPILE_ESTIMATE_S", "warm_up"]
 
 #: CPU seconds after which the warm-up is taken to be compiling, not loading from the cache:
-#: loading takes about 0.5 s of CPU, compiling 24 s or more. CPU time, not wall time, so that a
+#: loading takes about 0.5 s of CPU, compiling 29 s or more. CPU time, not wall time, so that a
 #: busy machine does not make a cache load look like a compilation.
 ANNOUNCE_AFTER_CPU = 2.0
 #: What a compilation takes on one idle core [s], by the kernel's torque back end
 #: (:func:`workcycle.optimizer.arm.backend.torque_backend`; see the module docstring).
-COMPILE_ESTIMATE_S = {"closed_form": 25, "chain": 40}
+COMPILE_ESTIMATE_S = {"closed_form": 30, "chain": 65}
 #: How often the watcher looks at the CPU time [s].
 _POLL = 0.2
 
