@@ -311,7 +311,7 @@ def _add_pareto_command(sub) -> None:
                    help=f"number of caps swept, >= 2 (default {POINTS})")
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
-    p.add_argument("--plots", action="store_true", help="also write front.png (needs workcycle[plots])")
+    p.add_argument("--plots", action="store_true", help=f"also write front.png ({helptext.PLOTS_NEED})")
     p.add_argument("--json", action="store_true", help="print front.json instead of the table")
     p.set_defaults(func=cmd_pareto)
 
@@ -344,7 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     u.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
     u.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
     u.add_argument("--algorithm", choices=("default", "paper"), help=helptext.ALGORITHM_HELP)
-    u.add_argument("--plots", action="store_true", help="also write PNG figures (needs workcycle[plots])")
+    u.add_argument("--plots", action="store_true", help=f"also write PNG figures ({helptext.PLOTS_NEED})")
     u.add_argument("--json", action="store_true", help="print result.json instead of the summary")
     u.set_defaults(func=cmd_run)
 

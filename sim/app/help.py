@@ -15,7 +15,10 @@ from workcycle.optimizer.search.optimize import FREE_SHAPE_PARTICLES
 from workcycle.optimizer.search.restart_search import DefaultSettings
 from workcycle.sim.jobs.warmup import COMPILE_ESTIMATE_S
 
-__all__ = ["PROGRAM", "COMMANDS", "Formatter", "description", "epilog", "texts", "version",
+#: What --plots needs.
+PLOTS_NEED = "needs matplotlib, the plots extra: README, Installing"
+
+__all__ = ["PLOTS_NEED", "PROGRAM", "COMMANDS", "Formatter", "description", "epilog", "texts", "version",
            "PARTICLES_HELP", "ITERATIONS_HELP", "ALGORITHM_HELP", "X_UNITS", "FRONT_RULE"]
 
 _SEARCH = {k: f.default for k, f in FIELDS["search"].items()}
@@ -70,9 +73,9 @@ COMMANDS = {
     "run": ("The main job: optimise, replay every distinct candidate optimum in MuJoCo (feed-forward "
             "+ PD, drives clamped at the torque limits), choose the cheapest that passes the checks, "
             "record it for the Rerun viewer and write the run folder "
-            "<out>/<UTC time>-<scenario>-s<seed>/ (scenario.toml, result.json, recording.rrd, and the "
-            "PNG figures with --plots). With a box of plants ([uncertainty]) the chosen cycle must "
-            "pass every plant of it too.",
+            "<out>/<timestamp>-<scenario>-s<seed>/ (the timestamp in UTC; scenario.toml, result.json, "
+            "recording.rrd, and the PNG figures with --plots). With a box of plants ([uncertainty]) "
+            "the chosen cycle must pass every plant of it too.",
             "  0   the chosen cycle validates\n  1   no candidate does (the reasons are listed)"),
     "validate": ("Replay one cycle in MuJoCo under torque control and check it against the scenario's "
                  "[validation] thresholds: warnings, the torque the plant needs [N·m], saturation, "
@@ -90,7 +93,7 @@ COMMANDS = {
     "pareto": ("Sweep the cycle-time cap t^(k) from just above the shortest cycle the velocity limits "
                "allow to a little above the optimum's cycle time, optimise each cap, and keep the "
                f"cost-time front: {FRONT_RULE}. Every front point is replayed in MuJoCo, and the run "
-               "folder <out>/<UTC time>-<scenario>-pareto-s<seed>/ holds scenario.toml, front.json, "
+               "folder <out>/<timestamp>-<scenario>-pareto-s<seed>/ (UTC) holds scenario.toml, front.json, "
                "recording.rrd and, with --plots, front.png. Times in s, f in N²·m²·s, df/dt_k in N²·m².",
                "  0   every front point validates\n  1   one does not, or no cap gave a feasible cycle"),
 }
