@@ -24,6 +24,15 @@ from workcycle.optimizer.scenario.loader import load
 from workcycle.sim.app.cli import main
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _paper_kernel_compiled():
+    """The paper's kernel compiled (or loaded from numba's cache) before any test, so that no
+    test's output holds the first run's compilation notice, whichever test comes first."""
+    from workcycle.sim.jobs.warmup import warm_up
+
+    warm_up(load().problem)
+
+
 @pytest.fixture(scope="session")
 def paper_scenario():
     return load()
