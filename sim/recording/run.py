@@ -74,7 +74,7 @@ required torque, the smallest margin and when, the largest difference and tracki
   (LineStrips3D, its length as its label);
   ``world/axes``: the base frame's x, y and z axes (Arrows3D).
 * ``world/margin``: static Points3D, invisible: the corners of the scene's box widened by
-  :data:`_MARGIN`, so that the view frames the labels of A and B whole.
+  :data:`workcycle.sim.recording.scene.MARGIN`, so that the view frames the labels of A and B whole.
 
 Search and candidates: see :mod:`workcycle.sim.recording.search` (``search/...``, ``candidates/...``).
 
@@ -99,6 +99,7 @@ from workcycle.sim.recording.helpers import duration_column, log_series, panels,
 from workcycle.sim.recording.helpers import time_series_view as ts
 from workcycle.sim.recording.palette import BLUE, GREY, ORANGE, PURPLE, RED, joint_color, lighter
 from workcycle.sim.recording.robust import log_robustness, robustness_tab
+from workcycle.sim.recording.scene import log_margin, log_scale
 from workcycle.sim.recording.search import check_candidates, log_candidates, log_search, search_tabs
 from workcycle.sim.recording.text import summary_markdown
 
@@ -111,10 +112,6 @@ ARM_FRAME_PERIOD = 0.010
 #: Share of the replay's duration that the reference lines run on past its last step: the free
 #: band at the right of each plot, where the legend sits (top right) without covering data.
 GUTTER = 0.35
-
-#: The 3D view frames the scene with this share of its size to spare on each side, room for the
-#: labels of A and B (which the viewer centres on their points).
-_MARGIN = 0.2
 
 # The 3D view's grid spacing [m] (the view's name says it; the scale bar gives a length too).
 _GRID_SPACING = 0.5
@@ -133,7 +130,6 @@ _ELBOW_COLOR = ORANGE
 _ARM_COLOR = (215, 215, 215)
 _POSE_COLOR = (120, 120, 120)
 _POINT_COLOR = (255, 90, 90)  # the palette's red, lightened: its label is legible on black
-_AXIS_COLORS = ((230, 80, 80), (80, 200, 80), (90, 140, 255))
 
 # Line widths in the time-series views [ui points]: planned lines wide and pale under the thin
 # simulated ones, which they would otherwise hide (the two agree closely).
@@ -299,29 +295,6 @@ def _scene_scale(points: np.ndarray) -> float:
     return float(np.clip(np.max(np.ptp(points, axis=0)) / _PAPER_SCENE, 0.1, 10.0))
 
 
-def _nice_length(span: float) -> float:
-    """A scale bar's length [m]: 1, 2 or 5 times a power of ten, about a quarter of ``span``."""
-    raw = max(span, 1e-3) / 4
-    mag = 10.0 ** math.floor(math.log10(raw))
-    return max(m * mag for m in (1, 2, 5) if m * mag <= raw * 1.0000001)
-
-
-def _log_scale(rec, points: np.ndarray, path: np.ndarray) -> None:
-    """A scale bar on the floor under the middle of the end effector's path (points the view
-    frames, path (T, 3) [m]), along x, and the base frame's axes."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    length = _nice_length(float(np.max(hi[:2] - lo[:2])))
-    middle = np.append(np.mean(path[:, :2], axis=0), 0.0)
-    a, b = middle - [length / 2, 0.0, 0.0], middle + [length / 2, 0.0, 0.0]
-    tick = np.array([0.0, 0.04 * length, 0.0])
-    rec.log("world/scale", rr.LineStrips3D([[a, b], [a - tick, a + tick], [b - tick, b + tick]], radii=[-2.0],
-                                           colors=[(230, 230, 230)], labels=[f"{length:g} m", "", ""],
-                                           show_labels=True), static=True)
-    axes = np.eye(3) * 0.5 * length
-    rec.log("world/axes", rr.Arrows3D(vectors=axes, radii=[-1.5], colors=list(_AXIS_COLORS), labels=["x", "y", "z"],
-                                      show_labels=True), static=True)
-
-
 def _log_world(rec, time, scenario, replay) -> None:
     arm = scenario.problem.arm
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -357,19 +330,8 @@ def _log_world(rec, time, scenario, replay) -> None:
         rec.log(f"world/poses/{name}", rr.LineStrips3D([arm_model.skeleton(np.asarray(q, dtype=float), arm)],
                                                        radii=[_R_POSE], colors=[_POSE_COLOR]), static=True)
     scene = np.concatenate([planned, last_joint, pts.reshape(-1, 3)])
-    _log_scale(rec, scene, planned)
-    _log_margin(rec, scene)
-
-
-def _log_margin(rec, points: np.ndarray) -> None:
-    """Invisible corners a share :data:`_MARGIN` beyond the scene's box (points (m, 3) [m]): the
-    view frames them too, so that the labels of points at the box's edge (A, B) are not cut off
-    at the panel's edge."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    pad = _MARGIN * float(np.max(hi - lo))
-    corners = np.array([[x, y, z] for x in (lo[0] - pad, hi[0] + pad) for y in (lo[1] - pad, hi[1] + pad)
-                        for z in (lo[2], hi[2] + pad)])
-    rec.log("world/margin", rr.Points3D(corners, radii=[-0.01], colors=[(0, 0, 0, 0)]), static=True)
+    log_scale(rec, scene, planned)
+    log_margin(rec, scene)
 
 
 def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog],
