@@ -193,8 +193,12 @@ def test_margin_and_difference_series_and_their_numbers(run):
         np.testing.assert_allclose(float(m.group(2)), replay.time[k], atol=5e-4)
         _, diff = _scalars(rec, f"/torque_difference/j{i + 1}")
         np.testing.assert_array_equal(diff, (replay.tau_applied[:, i] - replay.tau_ff[:, i]) * MILLI)
-        peak = float(re.search(r"peak (\S+)$", _name(rec, f"/torque/j{i + 1}/required")).group(1))
+        name = _name(rec, f"/torque/j{i + 1}/required")
+        peak = float(re.search(r"peak ([^;\s]+)", name).group(1))
         np.testing.assert_allclose(peak, np.max(np.abs(replay.tau_required[:, i])), rtol=1e-3)
+        # where the thin required line lies on the wide analytic one, the legend says so
+        gap = np.max(np.abs(replay.tau_required[:, i] - replay.tau_ff[:, i]))
+        assert ("on the analytic line" in name) == (gap < 2e-3 * max(peak, 1.0)), (name, gap)
 
 
 def test_arm_frames_follow_the_simulated_joints(run):
