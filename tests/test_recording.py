@@ -198,7 +198,7 @@ def test_margin_and_difference_series_and_their_numbers(run):
         np.testing.assert_allclose(peak, np.max(np.abs(replay.tau_required[:, i])), rtol=1e-3)
         # where the thin required line lies on the wide analytic one, the legend says so
         gap = np.max(np.abs(replay.tau_required[:, i] - replay.tau_ff[:, i]))
-        assert ("on the analytic line" in name) == (gap < 2e-3 * max(peak, 1.0)), (name, gap)
+        assert ("on the analytic line" in name) == (gap < 0.01 * replay.torque_limit[i]), (name, gap)
 
 
 def test_arm_frames_follow_the_simulated_joints(run):

@@ -136,8 +136,8 @@ _POINT_COLOR = (255, 90, 90)  # the palette's red, lightened: its label is legib
 _WIDTH_PLANNED, _WIDTH_SIMULATED, _WIDTH_LIMIT = 4.0, 1.5, 1.0
 
 #: The required torque is said to lie on the analytic line when they differ by less than this
-#: share of the peak (about a pixel of the plot's height).
-_SAME_LINE = 2e-3
+#: share of the limit: the plot spans about ±limit, so this is about the wide line's width.
+_SAME_LINE = 0.01
 
 # Units of the small quantities: tracking errors in µrad and µm, torque differences in mN·m, so
 # that their tick labels read 0.1, 0.2 rather than 0.000 0001.
@@ -245,7 +245,7 @@ def _log_torques(rec, t, time, replay) -> None:
         # thin line drawn over the wide one is all that shows of the two
         names = {"analytic": "analytic (plan), wide", "commanded": "commanded", "applied": "applied",
                  "required": f"required, thin: peak {peak:.4g}" + (f"; on the analytic line (within {gap:.2g})"
-                                                                  if gap < _SAME_LINE * max(peak, 1.0) else "")}
+                                                                  if gap < _SAME_LINE * limit[i] else "")}
         for kind, a in arrays.items():
             log_series(rec, f"torque/{j}/{kind}", [t], a[:, i], names[kind], colors[kind], width=widths[kind])
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
