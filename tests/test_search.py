@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import reference_verdict
 
 from workcycle.optimizer.config.paper import PAPER_CYCLE_TIME, PAPER_F
 from workcycle.optimizer.scenario.loader import load
@@ -20,6 +21,7 @@ def scenario():
     return load()
 
 
+@pytest.mark.slow
 def test_default_search_meets_the_quality_target(scenario):
     pr = scenario.problem
     good = 0
@@ -82,7 +84,7 @@ def test_optimize_cli_text_and_bad_options(cli, paper_scenario):
     res = optimize(paper_scenario.problem, np.random.default_rng(0), "paper", particles=20, iterations=5,
                    search=paper_scenario.search)
     ev = paper_scenario.problem.evaluate(res.x, refine="all")
-    feasible = bool(ev.feasible[0])
+    feasible = reference_verdict(paper_scenario.problem, res.x)  # judged apart from the kernel
     assert code == (0 if feasible else 1)  # the exit status is the analytic verdict
     assert "algorithm paper, seed 0: 100 evaluations" in stdout
     assert ("verdict: feasible" in stdout) == feasible
@@ -96,6 +98,7 @@ def test_optimize_cli_text_and_bad_options(cli, paper_scenario):
 _FREE_TARGET = 3150.0  # issue 6: f <= 3150 on at least 9 of 10 seeds with the shape free
 
 
+@pytest.mark.slow
 def test_free_shape_search_meets_its_target_and_validates():
     from workcycle.optimizer.scenario.loader import DEFAULT_SCENARIO
     from workcycle.sim.validate.checks import validate

@@ -290,9 +290,16 @@ def arm_frame_indices(time, period: float = ARM_FRAME_PERIOD) -> np.ndarray:
     return idx
 
 
+def _finite_rows(points: np.ndarray) -> np.ndarray:
+    """The points (m, 3) [m] whose coordinates are all finite: a replay that diverged holds NaN
+    from the step it was stopped at (:mod:`workcycle.sim.validate.replay`)."""
+    return points[np.all(np.isfinite(points), axis=-1)]
+
+
 def _scene_scale(points: np.ndarray) -> float:
-    """The scene's size against the paper's arm's: points (m, 3) [m] -> a factor for the arm's radii."""
-    return float(np.clip(np.max(np.ptp(points, axis=0)) / _PAPER_SCENE, 0.1, 10.0))
+    """The scene's size against the paper's arm's: points (m, 3) [m], of which the finite ones
+    count -> a factor for the arm's radii."""
+    return float(np.clip(np.max(np.ptp(_finite_rows(points), axis=0)) / _PAPER_SCENE, 0.1, 10.0))
 
 
 def _log_world(rec, time, scenario, replay) -> None:

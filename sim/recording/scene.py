@@ -9,13 +9,18 @@ import math
 import numpy as np
 import rerun as rr
 
-__all__ = ["MARGIN", "AXIS_COLORS", "log_margin", "log_scale", "nice_length"]
+__all__ = ["MARGIN", "AXIS_COLORS", "finite_rows", "log_margin", "log_scale", "nice_length"]
 
 #: The 3D view frames the scene with this share of its size to spare on each side, room for the
 #: labels of A and B (which the viewer centres on their points).
 MARGIN = 0.2
 #: The base frame's x, y and z axes (RGB).
 AXIS_COLORS = ((230, 80, 80), (80, 200, 80), (90, 140, 255))
+
+
+def finite_rows(points: np.ndarray) -> np.ndarray:
+    """The rows of points (m, 3) whose coordinates are all finite."""
+    return points[np.all(np.isfinite(points), axis=1)]
 
 
 def nice_length(span: float) -> float:
@@ -27,7 +32,9 @@ def nice_length(span: float) -> float:
 
 def log_scale(rec, points: np.ndarray, path: np.ndarray) -> None:
     """A scale bar on the floor under the middle of the end effector's path (points the view
-    frames, path (T, 3) [m]), along x, and the base frame's axes."""
+    frames, of which the finite ones count, and the planned path (T, 3) [m]), along x, and the
+    base frame's axes."""
+    points = finite_rows(points)
     lo, hi = points.min(axis=0), points.max(axis=0)
     length = nice_length(float(np.max(hi[:2] - lo[:2])))
     middle = np.append(np.mean(path[:, :2], axis=0), 0.0)
@@ -45,6 +52,7 @@ def log_margin(rec, points: np.ndarray) -> None:
     """Invisible corners a share :data:`MARGIN` beyond the scene's box (points (m, 3) [m]): the
     view frames them too, so that the labels of points at the box's edge (A, B) are not cut off
     at the panel's edge."""
+    points = finite_rows(points)
     lo, hi = points.min(axis=0), points.max(axis=0)
     pad = MARGIN * float(np.max(hi - lo))
     corners = np.array([[x, y, z] for x in (lo[0] - pad, hi[0] + pad) for y in (lo[1] - pad, hi[1] + pad)
