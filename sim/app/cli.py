@@ -302,7 +302,7 @@ def _add_harness_commands(sub) -> None:
     d = PerturbationRanges()
     v.add_argument("--perturb-payload", type=_field("uncertainty.payload"), metavar="KG",
                    help=f"a box instead of [uncertainty] (with --perturb): payload within nominal ± KG kg "
-                        f"(default: ±{PAYLOAD_SHARE:.0%} of nominal)")
+                        f"(default: ±{100 * PAYLOAD_SHARE:g} %% of nominal)")  # %% : argparse formats help with %
     v.add_argument("--perturb-damping", type=_field("uncertainty.damping"), metavar="B",
                    help=f"joint damping in [0, B] N·m·s/rad (default {d.damping:g})")
     v.add_argument("--perturb-friction", type=_field("uncertainty.friction"), metavar="F",
