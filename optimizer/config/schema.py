@@ -71,8 +71,7 @@ class Field:
 #: (constraints (10), (11)), the cost of §4 (eq. 15) and the search of §6.
 FIELDS: dict[str, dict[str, Field]] = {
     "": {
-        "name": Field("str", "", doc="scenario name, used in reports and run folder names (at most 64 "
-                      "characters); empty: the file's name without .toml"),
+        "name": Field("str", "", doc="scenario name in reports and run folders (<= 64 characters); empty: the file's"),
         "description": Field("str", "", doc="free text"),
         "seed": Field("int", 1, lo=0, hi=SEED_MAX, doc="seed of numpy.random.default_rng for the search"),
     },
