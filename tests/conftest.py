@@ -71,6 +71,15 @@ def reference_verdict(problem, x) -> bool:
     return bool(np.all(margin > 0))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _paper_kernel_compiled():
+    """The paper's kernel compiled (or loaded from numba's cache) before any test, so that no
+    test's output holds the first run's compilation notice, whichever test comes first."""
+    from workcycle.sim.jobs.warmup import warm_up
+
+    warm_up(load().problem)
+
+
 @pytest.fixture(scope="session")
 def paper_scenario():
     return load()

@@ -43,7 +43,8 @@ from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.swarm import IterLog
 from workcycle.sim.recording.palette import BLUE, GREEN, ORANGE, PURPLE, RED, hex_color, joint_color
 
-__all__ = ["FILES", "figures", "front_figure", "require_matplotlib", "write_front_plot", "write_plots"]
+__all__ = ["FILES", "figures", "front_figure", "infeasible_band", "require_matplotlib", "write_front_plot",
+           "write_plots"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -62,10 +63,13 @@ def require_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise InputError("plots", "needs matplotlib; install workcycle[plots]") from None
+        raise InputError("plots", "needs matplotlib, an optional extra: pip install matplotlib, or install "
+                         "workcycle with its plots extra (README, Installing)") from None
 
 
 _DPI = 120
+#: Front points closer than this share of the t_k axis get one f label between them.
+_LABEL_GAP = 0.03
 _LIMIT_COLOR = hex_color(RED)
 # Fig. 6's legend stays inside the axes for up to this many joints; for more, it stands to the
 # right of them, which end at this fraction of the figure's width.
@@ -299,6 +303,18 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     return out
 
 
+def infeasible_band(front: Sequence, rows: Sequence, t_fast: float) -> tuple[float, float] | None:
+    """The cycle times [s] where no feasible cycle was found: from the shortest cycle the
+    velocity limits allow to the front's first point (to the longest cap when the front is
+    empty), or None when that is empty. It ends at the shortest cycle found, never beyond: a
+    search can miss under a cap where a shorter cap's search found one.
+
+    Args: as :func:`write_front_plot`.
+    """
+    end = front[0].cycle_time if front else max([r.cap for r in rows] + [t_fast])
+    return (t_fast, end) if end > t_fast else None
+
+
 def figures(scenario: Scenario, replay, history: Sequence[IterLog]) -> dict:
     """The figures :func:`write_plots` writes, as matplotlib Figures keyed as :data:`FILES`
     (``convergence`` only with a history); the arguments are write_plots'."""
@@ -357,25 +373,38 @@ def front_figure(sc: Scenario, front: Sequence, rows: Sequence, slopes: Sequence
             if sel:
                 top.scatter([p.cycle_time for p in sel], [p.f for p in sel], s=45, zorder=4,
                             marker=style["marker"], color=style["color"], label=style["label"])
+        # one label per cluster of points closer than _LABEL_GAP of the axis: the cluster's last
+        # (cheapest), so that near-copies do not print over each other
+        span = max([r.cap for r in rows] + [front[-1].cycle_time]) - min(t_fast, front[0].cycle_time)
+        labelled: list = []
         for p in front:
+            if labelled and p.cycle_time - labelled[-1].cycle_time < _LABEL_GAP * span:
+                labelled[-1] = p
+            else:
+                labelled.append(p)
+        for p in labelled:
             top.annotate(f"{p.f:.0f}", (p.cycle_time, p.f), textcoords="offset points",
                          xytext=(6, 6), fontsize=8)
     top.axvline(t_fast, color="0.3", ls="--", lw=0.9,
                 label=f"shortest cycle the velocity limits allow ({t_fast:.3f} s)")
-    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
-    if misses:
-        # feasible sets shrink with the cap, so no cap below the longest miss has one either
-        top.axvspan(t_fast, max(misses), color="#d62728", alpha=0.07,
-                    label=f"no feasible cycle found under caps <= {max(misses):.3f} s")
+    band = infeasible_band(front, rows, t_fast)
+    if band is not None:
+        top.axvspan(*band, color="#d62728", alpha=0.07,
+                    label=f"no feasible cycle found with t_k < {band[1]:.3f} s")
     shown = [p.f for p in front] + [fd.f for fd in others]
     if shown:
         lo, hi = min(shown), max(shown)
         pad = max(0.08 * (hi - lo), 0.01 * abs(hi), 1e-9)
         top.set_ylim(lo - pad, hi + 3 * pad)  # room above for the legend
+    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
+    if misses:
+        top.plot(misses, [top.get_ylim()[0]] * len(misses), linestyle="none", marker="x", color="#d62728",
+                 ms=7, clip_on=False, zorder=5, label="cap whose own search found no feasible cycle")
     top.ticklabel_format(axis="y", useOffset=False, style="plain")
     top.set_ylabel("cost f [N²·m²·s]")
     top.set_title(f"Cost-time front of scenario {sc.name!r}: {len(front)} point(s), "
-                  f"{sum(p.passed for p in front)} validated in MuJoCo")
+                  f"{sum(p.passed for p in front)} validated in MuJoCo\n"
+                  "(every cycle found that no other is both no longer and no costlier than)", fontsize=10)
     top.grid(alpha=0.3)
     top.legend(fontsize=8, loc="best", framealpha=0.85)
     if len(front) > 1:

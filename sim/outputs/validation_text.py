@@ -3,7 +3,9 @@ the command line prints where ``--json`` is not given."""
 
 from __future__ import annotations
 
-from workcycle.optimizer.base.names import x_form
+import numpy as np
+
+from workcycle.optimizer.base.names import entry_text, x_form
 from workcycle.sim.analysis.regress import RegressionReport
 from workcycle.sim.analysis.robustness import RobustnessReport
 from workcycle.sim.validate.checks import Check, ValidationReport
@@ -24,7 +26,7 @@ def format_validation(r: ValidationReport, title: str = "") -> str:
     if title:
         lines.append(title)
     lines += [
-        (f"x = {', '.join(f'{v:g}' for v in r.x)} ({x_form(n, len(r.x) == 4 * n)} [rad/s, s])   "
+        (f"x = {', '.join(entry_text(v, 'g') for v in r.x)} ({x_form(n, len(r.x) == 4 * n)} [rad/s, s])   "
          f"t_k = {r.cycle_time:.4f} s   "
         f"step {r.settings.timestep * 1e3:g} ms (RK4)   {mode}   {plant} (payload {r.plant.arm.payload:g} kg)"),
         "joint   max tracking [rad]   peak required / limit [N·m]   peak commanded [N·m]",
@@ -68,7 +70,7 @@ def format_robustness(rb: RobustnessReport) -> str:
 
 def format_regression(r: RegressionReport) -> str:
     """The human-readable report of ``workcycle regress``."""
-    lines = [(f"analytic model against MuJoCo: x = {', '.join(f'{v:g}' for v in r.x)}; "
+    lines = [(f"analytic model against MuJoCo: x = {', '.join(entry_text(v, 'g') for v in r.x)}; "
              f"{r.samples} random states, seed {r.seed}")]
     for label, group in (("trajectory", r.trajectory), ("random states", r.random)):
         first = next(iter(group.values()))
@@ -76,9 +78,12 @@ def format_regression(r: RegressionReport) -> str:
         lines.append(f"{label} ({first.samples} samples)      max |diff| per joint{gap}max rel. diff per joint")
         for c in group.values():
             abs_ = "  ".join(f"{v:9.2e}" for v in c.max_abs)
-            rel = "  ".join(f"{v:9.2e}" for v in c.max_rel)
+            rel = "  ".join(f"{v:9.2e}" if np.isfinite(v) else f"{'–':>9}" for v in c.max_rel)
             flag = "ok" if c.passed else f"BEYOND {c.tolerance:g}"
             lines.append(f"  {c.name:<12} [{c.unit:>5}]  {abs_}   {rel}   {flag}")
+    if any(not np.all(np.isfinite(c.max_rel)) for c in [*r.trajectory.values(), *r.random.values()]):
+        lines.append("(–: MuJoCo's value is within the absolute tolerance of 0 on that joint, e.g. no gravity "
+                     "torque about a vertical axis, so no relative difference is given)")
     lines.append(f"max_abs_error = {r.max_abs_error:.3e} N·m (tolerance {r.tolerance:g}), "
                  f"mass matrix {r.max_mass_matrix_error:.3e} kg·m² (tolerance {r.mass_tolerance:g})")
     lines.extend(f"note: {why}" for why in r.left_out)

@@ -73,6 +73,8 @@ required torque, the smallest margin and when, the largest difference and tracki
 * ``world/scale``: a scale bar on the floor under the middle of the end-effector path, along x
   (LineStrips3D, its length as its label);
   ``world/axes``: the base frame's x, y and z axes (Arrows3D).
+* ``world/margin``: static Points3D, invisible: the corners of the scene's box widened by
+  :data:`workcycle.sim.recording.scene.MARGIN`, so that the view frames the labels of A and B whole.
 
 Search and candidates: see :mod:`workcycle.sim.recording.search` (``search/...``, ``candidates/...``).
 
@@ -97,6 +99,7 @@ from workcycle.sim.recording.helpers import duration_column, log_series, panels,
 from workcycle.sim.recording.helpers import time_series_view as ts
 from workcycle.sim.recording.palette import BLUE, GREY, ORANGE, PURPLE, RED, joint_color, lighter
 from workcycle.sim.recording.robust import log_robustness, robustness_tab
+from workcycle.sim.recording.scene import log_margin, log_scale
 from workcycle.sim.recording.search import check_candidates, log_candidates, log_search, search_tabs
 from workcycle.sim.recording.text import summary_markdown
 
@@ -127,11 +130,14 @@ _ELBOW_COLOR = ORANGE
 _ARM_COLOR = (215, 215, 215)
 _POSE_COLOR = (120, 120, 120)
 _POINT_COLOR = (255, 90, 90)  # the palette's red, lightened: its label is legible on black
-_AXIS_COLORS = ((230, 80, 80), (80, 200, 80), (90, 140, 255))
 
 # Line widths in the time-series views [ui points]: planned lines wide and pale under the thin
 # simulated ones, which they would otherwise hide (the two agree closely).
 _WIDTH_PLANNED, _WIDTH_SIMULATED, _WIDTH_LIMIT = 4.0, 1.5, 1.0
+
+#: The required torque is said to lie on the analytic line when they differ by less than this
+#: share of the limit: the plot spans about ±limit, so this is about the wide line's width.
+_SAME_LINE = 0.01
 
 # Units of the small quantities: tracking errors in µrad and µm, torque differences in mN·m, so
 # that their tick labels read 0.1, 0.2 rather than 0.000 0001.
@@ -234,8 +240,12 @@ def _log_torques(rec, t, time, replay) -> None:
               "required": _REQUIRED_COLOR}
     for i, j in enumerate(joint_keys(len(limit))):
         peak = float(np.max(np.abs(arrays["required"][:, i])))
-        names = {"analytic": "analytic (plan)", "commanded": "commanded", "applied": "applied",
-                 "required": f"required: peak {peak:.4g}"}
+        gap = float(np.max(np.abs(arrays["required"][:, i] - arrays["analytic"][:, i])))
+        # the required torque usually lies on the analytic one: the legend says so, as the
+        # thin line drawn over the wide one is all that shows of the two
+        names = {"analytic": "analytic (plan), wide", "commanded": "commanded", "applied": "applied",
+                 "required": f"required, thin: peak {peak:.4g}" + (f"; on the analytic line (within {gap:.2g})"
+                                                                  if gap < _SAME_LINE * limit[i] else "")}
         for kind, a in arrays.items():
             log_series(rec, f"torque/{j}/{kind}", [t], a[:, i], names[kind], colors[kind], width=widths[kind])
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
@@ -292,31 +302,6 @@ def _scene_scale(points: np.ndarray) -> float:
     return float(np.clip(np.max(np.ptp(_finite_rows(points), axis=0)) / _PAPER_SCENE, 0.1, 10.0))
 
 
-def _nice_length(span: float) -> float:
-    """A scale bar's length [m]: 1, 2 or 5 times a power of ten, about a quarter of ``span``."""
-    raw = max(span, 1e-3) / 4
-    mag = 10.0 ** math.floor(math.log10(raw))
-    return max(m * mag for m in (1, 2, 5) if m * mag <= raw * 1.0000001)
-
-
-def _log_scale(rec, points: np.ndarray, path: np.ndarray) -> None:
-    """A scale bar on the floor under the middle of the end effector's path (points the view
-    frames, of which the finite ones count, and the planned path (T, 3) [m]), along x, and the
-    base frame's axes."""
-    points = _finite_rows(points)
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    length = _nice_length(float(np.max(hi[:2] - lo[:2])))
-    middle = np.append(np.mean(path[:, :2], axis=0), 0.0)
-    a, b = middle - [length / 2, 0.0, 0.0], middle + [length / 2, 0.0, 0.0]
-    tick = np.array([0.0, 0.04 * length, 0.0])
-    rec.log("world/scale", rr.LineStrips3D([[a, b], [a - tick, a + tick], [b - tick, b + tick]], radii=[-2.0],
-                                           colors=[(230, 230, 230)], labels=[f"{length:g} m", "", ""],
-                                           show_labels=True), static=True)
-    axes = np.eye(3) * 0.5 * length
-    rec.log("world/axes", rr.Arrows3D(vectors=axes, radii=[-1.5], colors=list(_AXIS_COLORS), labels=["x", "y", "z"],
-                                      show_labels=True), static=True)
-
-
 def _log_world(rec, time, scenario, replay) -> None:
     arm = scenario.problem.arm
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -351,7 +336,9 @@ def _log_world(rec, time, scenario, replay) -> None:
                 static=True)
         rec.log(f"world/poses/{name}", rr.LineStrips3D([arm_model.skeleton(np.asarray(q, dtype=float), arm)],
                                                        radii=[_R_POSE], colors=[_POSE_COLOR]), static=True)
-    _log_scale(rec, np.concatenate([planned, last_joint, pts.reshape(-1, 3)]), planned)
+    scene = np.concatenate([planned, last_joint, pts.reshape(-1, 3)])
+    log_scale(rec, scene, planned)
+    log_margin(rec, scene)
 
 
 def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog],
@@ -407,6 +394,6 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         log_candidates(rec, cands, replay, n, shape_free)
         if robust is not None:
             log_robustness(rec, scenario, replay, robust)
-        rec.log("summary", rr.TextDocument(summary_markdown(scenario, replay, len(history), cands),
+        rec.log("summary", rr.TextDocument(summary_markdown(scenario, replay, history, cands),
                                            media_type=rr.MediaType.MARKDOWN), static=True)
     return path
