@@ -153,3 +153,15 @@ def test_cartesian_points_show_their_solved_joints():
 def test_the_verdict_says_what_a_violated_constraint_breaks():
     line = verdict_line({"feasible": False, "violations": {"|M2| <= M_max": 0.01092, "t3 <= t_max": 0.5}})
     assert line == "verdict: infeasible: it breaks |M2| <= M_max by 0.01092 N·m, t3 <= t_max by 0.5 s"
+
+
+def test_help_loads_no_compiler_simulator_or_viewer():
+    """`workcycle --help` and the parser load neither numba, MuJoCo, Rerun nor matplotlib: they
+    load with the commands that use them (issue 23's start-up budget)."""
+    import subprocess
+    import sys
+
+    probe = ("import sys\nimport workcycle.sim.app.cli as cli\ncli.build_parser()\n"
+             "print(sorted(m for m in ('numba', 'mujoco', 'rerun', 'matplotlib', 'tqdm') if m in sys.modules))\n")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert (r.returncode, r.stdout) == (0, "[]\n"), r.stderr

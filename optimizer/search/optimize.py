@@ -17,7 +17,12 @@ from workcycle.optimizer.config.settings import SearchSettings
 from workcycle.optimizer.motion.profile import velocity_for_duration
 from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.search.paper_swarm import PaperSettings, paper_pso
-from workcycle.optimizer.search.restart_search import DefaultSettings, default_pso
+from workcycle.optimizer.search.restart_search import (
+    FREE_SHAPE_PARTICLES,
+    FREE_SHAPE_RUN_EVALUATIONS,
+    DefaultSettings,
+    default_pso,
+)
 from workcycle.optimizer.search.swarm import PSOResult
 
 __all__ = [
@@ -36,10 +41,6 @@ ALGORITHMS = ("default", "paper")
 #: InputError about one of these settings names the scenario field.
 _SCENARIO_FIELDS = {"max_evaluations": "search.max_evaluations"}
 
-#: Swarm size and run budget of the default search when the shape is free (x of 12): twice the
-#: dimensions need bigger swarms and runs (benchmarks/bench_search.py --free measures them).
-FREE_SHAPE_PARTICLES = 30
-FREE_SHAPE_RUN_EVALUATIONS = 8_000
 
 
 def violation_scale(problem: Problem) -> np.ndarray:

@@ -38,6 +38,11 @@ from workcycle.optimizer.search.swarm import (
 __all__ = ["DefaultSettings", "default_pso"]
 
 
+#: Swarm size and run budget of the default search when the shape is free (x of 12): twice the
+#: dimensions need bigger swarms and runs (benchmarks/bench_search.py --free measures them).
+FREE_SHAPE_PARTICLES = 30
+FREE_SHAPE_RUN_EVALUATIONS = 8_000
+
 @dataclasses.dataclass(frozen=True)
 class DefaultSettings:
     """Parameters of the default search: independent runs, each a short feasibility-first swarm

@@ -11,8 +11,7 @@ import textwrap
 from importlib import metadata
 
 from workcycle.optimizer.config.schema import FIELDS
-from workcycle.optimizer.search.optimize import FREE_SHAPE_PARTICLES
-from workcycle.optimizer.search.restart_search import DefaultSettings
+from workcycle.optimizer.search.restart_search import FREE_SHAPE_PARTICLES, DefaultSettings
 from workcycle.sim.jobs.warmup import COMPILE_ESTIMATE_S
 
 #: What --plots needs.

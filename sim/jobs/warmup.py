@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workcycle.optimizer.arm import backend as arms
-from workcycle.optimizer.problem.objective import Problem
+if TYPE_CHECKING:  # the help text reads COMPILE_ESTIMATE_S: numba loads only when a warm-up runs
+    from workcycle.optimizer.problem.objective import Problem
 
 __all__ = ["ANNOUNCE_AFTER_CPU", "COMPILE_ESTIMATE_S", "warm_up"]
 
@@ -36,6 +37,8 @@ _POLL = 0.2
 
 
 def _estimate(problem: Problem) -> int:
+    from workcycle.optimizer.arm import backend as arms
+
     return COMPILE_ESTIMATE_S[arms.torque_backend(problem.arm)]
 
 
@@ -49,6 +52,8 @@ def warm_up(problem: Problem, say=None) -> float:
     Returns:
       The wall time the warm-up took [s].
     """
+    from workcycle.optimizer.arm import backend as arms
+
     lo, hi = problem.bounds()
     x = np.vstack([lo + 0.5 * (hi - lo), hi])  # two rows: the search's batched signature
     q = np.zeros((2, problem.n))
