@@ -158,9 +158,11 @@ def test_the_robustness_part_logs_the_worst_case_and_the_plants(tmp_path):
         <= entities
     assert robustness_tab(3).name == "Robustness"
     # the worst case over the box is never below the nominal plant's torque at the same states
+    from workcycle.optimizer.arm.backend import worst_case
     from workcycle.optimizer.arm.dynamics import inverse_dynamics
 
-    worst = sc.problem.uncertainty.worst_case(sc.problem.arm, replay.q_plan, replay.qd_plan, replay.qdd_plan)
+    worst = worst_case(sc.problem.uncertainty, sc.problem.box_rows, replay.q_plan, replay.qd_plan, replay.qdd_plan,
+                       sc.problem.arm)
     nominal = inverse_dynamics(replay.q_plan, replay.qd_plan, replay.qdd_plan, sc.problem.arm)
     assert np.all(worst >= np.abs(nominal) - 1e-9) and np.any(worst > np.abs(nominal) + 0.1)
 

@@ -87,8 +87,10 @@ def test_any_name_and_description_survive_the_resolved_copy(name, description):
         assert why.get(e.field), (e.field, str(e))
         return
     assert not any(why.values()), why  # nothing the rules refuse is accepted
+    # an empty name takes the label of where the text came from (no file here: "scenario")
+    assert (sc.name, sc.description) == (name or "scenario", description)
     again = loads(to_toml(sc.resolved))
-    assert (again.name, again.description) == (name, description)
+    assert (again.name, again.description) == (sc.name, description)
 
 
 @settings(max_examples=300, deadline=None)

@@ -49,6 +49,10 @@ _jit = numba.njit(inline="always", cache=True, fastmath=FASTMATH)
 #: The files the skeleton inlines (the profile, this one); a back end's digest covers them too.
 SOURCES = (profile.__file__, __file__)
 
+# A sample this close to a joint's end [s] is its end: the cycle's last sample, i·h at i = m - 1,
+# is t_k to round-off only, and may fall an ulp short of the slowest joint's end, where a
+# trapezoid's acceleration still jumps (round-off of i·h - t0 at t up to the 20 s horizon).
+_END_ROUNDING = 1e-12
 # Golden-section iterations: shrink a 2·dt bracket by 0.618⁶⁰ ≈ 3e-13, far below 1e-12 s.
 _GOLDEN_ITERS = 60
 _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
@@ -130,9 +134,9 @@ def fill_joint(model, m, h, t0, v, ta, tz, s, q0, q, qd, qdd):
             q[i] = q0 + a
             qd[i] = b
             qdd[i] = c
-    first = int(math.ceil((t0 + t_end) / h)) - 1 if h > 0.0 else m
+    first = int(math.ceil((t0 + t_end - _END_ROUNDING) / h)) - 1 if h > 0.0 else m
     for i in range(max(first, 0), m):
-        if i * h - t0 >= t_end:
+        if i * h - t0 >= t_end - _END_ROUNDING:
             q[i] = q0 + s
             qd[i] = 0.0
             qdd[i] = 0.0

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import errno
 import importlib.util
-import math
 import os
 import signal
 import sys
@@ -29,12 +28,12 @@ import traceback
 from pathlib import Path
 
 from workcycle.optimizer.base.errors import InputError
-from workcycle.optimizer.config.schema import FIELDS
 from workcycle.optimizer.search.pareto import POINTS
 from workcycle.sim.analysis.robustness import PAYLOAD_SHARE, PerturbationRanges
 from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE
 from workcycle.sim.app import help as helptext
 from workcycle.sim.app import sweep_command
+from workcycle.sim.app.flags import field_type, number
 from workcycle.sim.app.help import X_UNITS
 from workcycle.sim.outputs.rundir import OutputError, remove_staging
 
@@ -246,41 +245,8 @@ def cmd_sweep(args) -> int:
 
 
 # -- the parsers ------------------------------------------------------------------------------
-def _number(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False, field: str | None = None):
-    """An argparse type: a finite number in [lo, hi] (> lo where lo_open), a whole one if integer
-    (argparse names the option). ``field`` names the scenario field the flag stands for, whose
-    bounds these are; the bounds and the field are attributes of the type, for the tests."""
-
-    def parse(text: str):
-        try:
-            v = (int(text) if len(text) <= 30 else None) if integer else float(text)
-        except ValueError:
-            v = None
-        if v is None:
-            raise argparse.ArgumentTypeError(f"expected a {'whole number' if integer else 'number'}, "
-                                             f"got {text[:40]!r}")
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"must be finite, got {text[:40]!r}")
-        if v < lo or (lo_open and v == lo):
-            raise argparse.ArgumentTypeError(f"must be {'>' if lo_open else '>='} {lo:g}, got {text[:40]}")
-        if v > hi:
-            raise argparse.ArgumentTypeError(f"must be <= {hi:,}, got {text[:40]}" if integer else
-                                             f"must be <= {hi:g}, got {text[:40]}")
-        return v
-
-    parse.bounds, parse.lo_open, parse.integer, parse.field = (lo, hi), lo_open, integer, field
-    return parse
-
-
-def _field(name: str):
-    """An argparse type with the bounds of the scenario field ``name`` (``section.key``)."""
-    section, _, key = name.rpartition(".")
-    f = FIELDS[section][key]
-    return _number(f.lo, f.hi, integer=f.kind == "int", lo_open=f.lo_open, field=name)
-
-
 #: Seeds of numpy.random.default_rng, as the scenario's `seed` field takes them.
-_seed = _field("seed")
+_seed = field_type("seed")
 #: The box of validate --perturb: the [uncertainty] fields each range stands for.
 _RANGES = ("payload", "damping", "friction", "armature")
 # regress's tolerances: the largest torque limit (1e9 N·m) and inertia (1e6 kg·m²) the schema
@@ -299,14 +265,14 @@ def _add_harness_commands(sub) -> None:
     rx.add_argument("--result", metavar="FILE", help=RESULT_HELP)
     r.add_argument("--force", action="store_true",
                    help="take a --result made for another scenario (its fingerprint differs)")
-    r.add_argument("--samples", type=_number(0, 1_000_000, integer=True), default=1000,
+    r.add_argument("--samples", type=number(0, 1_000_000, integer=True), default=1000,
                    help="random (q, qd, qdd) states, half on each elbow branch (default 1000)")
     r.add_argument("--seed", type=_seed, default=0, help="seed of the random states (default 0)")
-    r.add_argument("--tolerance", type=_number(0, _TORQUE_MAX, lo_open=True), default=TORQUE_TOLERANCE,
+    r.add_argument("--tolerance", type=number(0, _TORQUE_MAX, lo_open=True), default=TORQUE_TOLERANCE,
                    help=f"largest torque difference accepted [N·m] (default {TORQUE_TOLERANCE:g})")
-    r.add_argument("--mass-tolerance", type=_number(0, _INERTIA_MAX, lo_open=True), default=MASS_TOLERANCE,
+    r.add_argument("--mass-tolerance", type=number(0, _INERTIA_MAX, lo_open=True), default=MASS_TOLERANCE,
                    help=f"largest mass-matrix difference accepted [kg·m²] (default {MASS_TOLERANCE:g})")
-    r.add_argument("--relative-tolerance", type=_number(0, _RELATIVE_MAX), default=RELATIVE_TOLERANCE,
+    r.add_argument("--relative-tolerance", type=number(0, _RELATIVE_MAX), default=RELATIVE_TOLERANCE,
                    help="where a joint's difference exceeds its absolute tolerance, the largest relative "
                         f"difference accepted (default {RELATIVE_TOLERANCE:g}; 0: absolute only)")
     r.add_argument("--json", action="store_true", help="print one JSON object")
@@ -324,20 +290,20 @@ def _add_harness_commands(sub) -> None:
     v.add_argument("--feedforward", choices=("midpoint", "step"), default="midpoint",
                    help="evaluate the analytic torque of each step at its midpoint (default) or at its start")
     v.add_argument("--json", action="store_true", help="print one JSON object")
-    v.add_argument("--perturb", type=_field("uncertainty.plants"), default=None, metavar="N",
+    v.add_argument("--perturb", type=field_type("uncertainty.plants"), default=None, metavar="N",
                    help="also replay on every vertex of the box of plants ([uncertainty], or the ranges "
                         "below) and on N random plants in it")
     v.add_argument("--perturb-seed", type=_seed, default=0, metavar="S",
                    help="seed of the sampled plants (default 0)")
     d = PerturbationRanges()
-    v.add_argument("--perturb-payload", type=_field("uncertainty.payload"), metavar="KG",
+    v.add_argument("--perturb-payload", type=field_type("uncertainty.payload"), metavar="KG",
                    help=f"a box instead of [uncertainty] (with --perturb): payload within nominal ± KG kg "
                         f"(default: ±{100 * PAYLOAD_SHARE:g} %% of nominal)")  # %% : argparse formats help with %
-    v.add_argument("--perturb-damping", type=_field("uncertainty.damping"), metavar="B",
+    v.add_argument("--perturb-damping", type=field_type("uncertainty.damping"), metavar="B",
                    help=f"joint damping in [0, B] N·m·s/rad (default {d.damping:g})")
-    v.add_argument("--perturb-friction", type=_field("uncertainty.friction"), metavar="F",
+    v.add_argument("--perturb-friction", type=field_type("uncertainty.friction"), metavar="F",
                    help=f"joint dry friction in [0, F] N·m (default {d.friction:g})")
-    v.add_argument("--perturb-armature", type=_field("uncertainty.armature"), metavar="A",
+    v.add_argument("--perturb-armature", type=field_type("uncertainty.armature"), metavar="A",
                    help=f"rotor armature in [0, A] kg·m² (default {d.armature:g})")
     v.set_defaults(func=cmd_validate)
 
@@ -347,7 +313,7 @@ def _add_pareto_command(sub) -> None:
         "pareto", help="sweep the cycle-time cap, build the cost-time front, validate every point",
         **helptext.texts("pareto"))
     p.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
-    p.add_argument("--points", type=_number(2, 200, integer=True), default=POINTS,
+    p.add_argument("--points", type=number(2, 200, integer=True), default=POINTS,
                    help=f"number of caps swept, >= 2 (default {POINTS})")
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
@@ -372,8 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     o = sub.add_parser("optimize", help="search the best cycle on the analytic model", **helptext.texts("optimize"))
     o.add_argument("scenario", nargs="?", help=SCENARIO_HELP)
     o.add_argument("--seed", type=_seed, help="seed of the search (default: the scenario's)")
-    o.add_argument("--particles", type=_field("search.particles"), help=helptext.PARTICLES_HELP)
-    o.add_argument("--iterations", type=_field("search.iterations"), help=helptext.ITERATIONS_HELP)
+    o.add_argument("--particles", type=field_type("search.particles"), help=helptext.PARTICLES_HELP)
+    o.add_argument("--iterations", type=field_type("search.iterations"), help=helptext.ITERATIONS_HELP)
     o.add_argument("--algorithm", choices=("default", "paper"), help=helptext.ALGORITHM_HELP)
     o.add_argument("--json", action="store_true", help="print one JSON object")
     o.set_defaults(func=cmd_optimize)
@@ -395,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_harness_commands(sub)
     _add_pareto_command(sub)
-    sweep_command.add_parser(sub, lambda lo, hi: _number(lo, hi, integer=True), cmd_sweep)
+    sweep_command.add_parser(sub, lambda lo, hi: number(lo, hi, integer=True), cmd_sweep)
     return p
 
 
