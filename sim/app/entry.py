@@ -33,7 +33,15 @@ def main() -> int:
     from workcycle.sim.app import cli
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    return cli.main()
+    code = cli.main()
+    if code == cli.EXIT_INTERRUPTED:
+        # The line is out and nothing is left to publish. End here: an interrupt that lands while
+        # a native library loads can otherwise end the process by the signal during the
+        # interpreter's teardown, after the line (seen as status -2 now and then).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover
