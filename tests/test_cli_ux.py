@@ -165,3 +165,26 @@ def test_help_loads_no_compiler_simulator_or_viewer():
              "print(sorted(m for m in ('numba', 'mujoco', 'rerun', 'matplotlib', 'tqdm') if m in sys.modules))\n")
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert (r.returncode, r.stdout) == (0, "[]\n"), r.stderr
+
+
+@pytest.mark.parametrize("chain", ["cause", "context", "none"])
+def test_an_import_an_interrupt_cut_short_is_an_interrupt(capsys, monkeypatch, chain):
+    """A compiled module whose initialisation an interrupt cuts short raises
+    ``ImportError: initialization failed`` from the KeyboardInterrupt (seen with MuJoCo)."""
+    def scenarios(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as interrupt:
+            if chain == "cause":
+                raise ImportError("initialization failed") from interrupt
+            if chain == "context":
+                raise ImportError("initialization failed")  # noqa: B904
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr("workcycle.sim.app.cli.cmd_scenarios", scenarios)
+    code = main(["scenarios"])
+    err = capsys.readouterr().err
+    if chain == "none":  # an import that simply fails is a bug, with its traceback
+        assert code == 70 and "Traceback" in err
+    else:
+        assert (code, err) == (130, "workcycle: interrupted\n")

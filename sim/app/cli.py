@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import errno
-import importlib.util
 import os
 import signal
 import sys
@@ -33,29 +32,16 @@ from workcycle.sim.analysis.robustness import PAYLOAD_SHARE, PerturbationRanges
 from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE
 from workcycle.sim.app import help as helptext
 from workcycle.sim.app import sweep_command
+from workcycle.sim.app.entry import caused_by_interrupt
 from workcycle.sim.app.flags import field_type, number
 from workcycle.sim.app.help import X_UNITS
+from workcycle.sim.app.lazy import lazy
 from workcycle.sim.outputs.rundir import OutputError, remove_staging
 
-
-def _lazy(name: str):
-    """The module ``name``, executed on first use of one of its attributes (importlib's
-    LazyLoader): the commands load numba, MuJoCo and Rerun only where they use them, and
-    ``workcycle --help`` none of them."""
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.find_spec(name)
-    spec.loader = importlib.util.LazyLoader(spec.loader)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-jobs = _lazy("workcycle.sim.jobs.commands")
-pareto_job = _lazy("workcycle.sim.jobs.pareto")
-pipeline = _lazy("workcycle.sim.jobs.pipeline")
-text = _lazy("workcycle.sim.outputs.text")
+jobs = lazy("workcycle.sim.jobs.commands")
+pareto_job = lazy("workcycle.sim.jobs.pareto")
+pipeline = lazy("workcycle.sim.jobs.pipeline")
+text = lazy("workcycle.sim.outputs.text")
 
 
 def dumps(obj) -> str:
@@ -404,7 +390,11 @@ def main(argv: list[str] | None = None) -> int:
         code = errno.errorcode.get(e.errno, str(e.errno)) if e.errno is not None else "?"
         print(f"workcycle: error: {where}: {e.strerror or e} ({code})", file=sys.stderr)
         return EXIT_ENVIRONMENT
-    except Exception:  # a bug: never reported as bad input
+    except Exception as e:
+        if caused_by_interrupt(e):
+            print("workcycle: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        # a bug: never reported as bad input
         traceback.print_exc()
         print("workcycle: internal error: the traceback above is a bug; please report it",
               file=sys.stderr)

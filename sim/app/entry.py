@@ -24,6 +24,19 @@ def _signalled_while_starting(signum, frame) -> None:
     os._exit(128 + signum)
 
 
+def caused_by_interrupt(error: BaseException) -> bool:
+    """Whether an interrupt caused ``error``: a compiled module whose initialisation an interrupt
+    cut short reports ``ImportError: initialization failed`` with the KeyboardInterrupt as its
+    cause."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
+
+
 def main() -> int:
     for sig in _WORDS:
         signal.signal(sig, _signalled_while_starting)
