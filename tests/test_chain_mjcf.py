@@ -16,9 +16,10 @@ import pytest
 from workcycle.optimizer.arm import chain as ch
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import ASSETS
-from workcycle.sim.plant.chain_mjcf import Robot, read_robot
+from workcycle.sim.plant.chain_mjcf import Request, Robot, driven_model, read_robot
 from workcycle.sim.plant.chain_model import chain_from_model
 from workcycle.sim.plant.chain_plant import PAYLOAD_BODY, build_chain_model
+from workcycle.sim.plant.torque_plant import MOTOR_PREFIX
 
 DATA = Path(__file__).resolve().parent / "data"
 UR5E_SCENE = ASSETS / "ur5e_scene.xml"
@@ -56,11 +57,14 @@ def test_include_defaults_primitive_geoms_and_motors_out_of_order():
     path = DATA / "chain4.xml"
     robot = read_robot(path, "tool")
     assert robot.n == 4 and robot.joint_names == ("yaw", "shoulder", "elbow", "roll")
-    model = mujoco.MjModel.from_xml_path(str(path))
-    assert model.nmesh == 0 and [model.actuator(i).name for i in range(4)] == ["m_elbow", "m_roll", "m_yaw",
-                                                                             "m_shoulder"]
-    assert [model.actuator(int(a)).name for a in robot.actuator_ids] == ["m_yaw", "m_shoulder", "m_elbow", "m_roll"]
-    np.testing.assert_array_equal(robot.gear, [1.0, 50.0, -2.0, 3.0])
+    file_model = mujoco.MjModel.from_xml_path(str(path))
+    assert file_model.nmesh == 0 and [file_model.actuator(i).name for i in range(4)] == [
+        "m_elbow", "m_roll", "m_yaw", "m_shoulder"]
+    # the file's motors, out of order and geared, become the harness's: one per joint, in chain order
+    model, _ = driven_model(path, Request(site="tool"))
+    assert [model.actuator(int(a)).name for a in robot.actuator_ids] == [
+        MOTOR_PREFIX + j for j in ("yaw", "shoulder", "elbow", "roll")]
+    np.testing.assert_array_equal(robot.gear, [1.0, 1.0, 1.0, 1.0])
     np.testing.assert_array_equal(robot.torque_limit, [40.0, 75.0, 40.0, 12.0])  # by hand: chain4_robot.xml
     # MuJoCo's own answer: each motor at a large command moves its joint alone, by its limit
     for i, a in enumerate(robot.actuator_ids):
@@ -71,7 +75,7 @@ def test_include_defaults_primitive_geoms_and_motors_out_of_order():
             np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-12)
         small = _applied_torque(model, int(a), 0.1)  # within every bound: gear·ctrl
         assert small[i] == pytest.approx(robot.gear[i] * 0.1, abs=1e-12)
-    np.testing.assert_array_equal(robot.chain.mass, chain_from_model(model, "tool").mass)
+    np.testing.assert_array_equal(robot.chain.mass, chain_from_model(file_model, "tool").mass)
 
 
 def test_the_paper_arm_is_a_chain_too():
@@ -117,10 +121,6 @@ ARM = """<mujoco>
 M2 = '<motor name="m2" joint="elbow" ctrlrange="-5 5"/>'
 _PLACES = dict(option="", flags="", in_link1="", link2="", elbow="", in_link2="", world="", m2=M2, extra="")
 F = "robot.mjcf"
-PLAIN = "must be a plain <motor> (torque = gear·control), got "
-SYMMETRIC = "must be symmetric about 0, [-M, M] with M > 0 (the torque limit), got "
-NOT_ON_CHAIN = "which is not on the chain from the world to site 'ee' (a branch, or below the site)"
-IN_FILE = "must be 0 in the MJCF (the analytic model has none; a scenario's plant sets it), got "
 
 
 def _arm(tmp_path, **places):
@@ -135,75 +135,61 @@ def test_the_template_arm_is_accepted(tmp_path):
     np.testing.assert_array_equal(robot.torque_limit, [10.0, 5.0])
 
 
+REQUIRED = ("required: robot.mjcf gives joint 'elbow' no torque limit (no forcerange on its actuator, no "
+            "actuatorfrcrange); give limits.torque, 2 values [N·m] in chain order")
+SERVO = '<position name="m2" joint="elbow" kp="10" ctrlrange="-1 1"/>'
+
+#: Files refused, each with its one line: (places, field, reason).
 CASES = {
     "free joint": (dict(world='<body name="box" pos="1 0 0"><freejoint name="box_free"/>'
                               '<geom type="box" size="0.05 0.05 0.05"/></body>'),
-                   f"{F}: joint 'box_free'", "must be a hinge, got FREE"),
-    "ball joint": (dict(elbow=' type="ball"', m2=""), f"{F}: joint 'elbow'", "must be a hinge, got BALL"),
-    "slide joint": (dict(elbow=' type="slide"'), f"{F}: joint 'elbow'", "must be a hinge, got SLIDE"),
-    "branch": (dict(in_link1='<body name="side_link" pos="0 0.2 0"><joint name="side" axis="0 0 1"/>'
-                             '<geom size="0.05"/></body>'),
-               f"{F}: joint 'side'", f"in body 'side_link', {NOT_ON_CHAIN}"),
-    "joint below the site": (dict(in_link2='<body name="finger" pos="0.4 0 0"><joint name="grip" axis="0 0 1"/>'
-                                           '<geom size="0.01"/></body>'),
-                             f"{F}: joint 'grip'", f"in body 'finger', {NOT_ON_CHAIN}"),
-    "two joints in one body": (dict(in_link2='<joint name="twist" axis="1 0 0"/>'),
-                               f"{F}: body 'link2'", "must have exactly one hinge joint, has 'elbow', 'twist'"),
-    "joint without a motor": (dict(m2=""), f"{F}: joint 'elbow'", "has no motor (each chain joint needs one <motor>)"),
-    "position servo": (dict(m2='<position name="m2" joint="elbow" kp="10" ctrlrange="-1 1"/>'),
-                       f"{F}: actuator 'm2'", PLAIN + "bias AFFINE (a servo, e.g. <position> or <velocity>)"),
+                   f"{F}: joint 'box_free'", "a floating base is not supported: the arm must be fixed to the world "
+                   "(use the robot's file without its free joint)"),
+    "ball joint": (dict(elbow=' type="ball"', m2=""), f"{F}: joint 'elbow'", "ball joints are not supported: a chain "
+                   "joint must be a hinge (and a joint off the chain a hinge or a slide, to be locked)"),
+    "slide joint": (dict(elbow=' type="slide"'), f"{F}: joint 'elbow'",
+                    "is a slide on the chain to the end effector, which must be of hinges: name an end effector "
+                    "before it"),
+    "two joints in one body": (dict(in_link2='<joint name="twist" axis="1 0 0"/>'), f"{F}: body 'link2'",
+                               "must have exactly one hinge joint on the chain to the end effector, has 'elbow', "
+                               "'twist'"),
+    # where the file gives a chain joint no torque limit, limits.torque must
+    "joint without a motor": (dict(m2=""), "limits.torque", REQUIRED),
+    "position servo without a forcerange": (dict(m2=SERVO), "limits.torque", REQUIRED),
     "activation dynamics": (dict(m2='<general name="m2" joint="elbow" dyntype="filter" dynprm="0.1" '
-                                    'ctrlrange="-5 5"/>'),
-                            f"{F}: actuator 'm2'", PLAIN + "activation dynamics FILTER"),
+                                    'ctrlrange="-5 5"/>'), "limits.torque", REQUIRED),
     "affine gain": (dict(m2='<general name="m2" joint="elbow" gaintype="affine" ctrlrange="-5 5"/>'),
-                    f"{F}: actuator 'm2'", PLAIN + "gain AFFINE"),
-    "gain not 1": (dict(m2='<general name="m2" joint="elbow" gainprm="2" ctrlrange="-5 5"/>'),
-                   f"{F}: actuator 'm2'", PLAIN + "gain 2 (a motor's is 1; scale with gear)"),
+                    "limits.torque", REQUIRED),
+    "zero gear": (dict(m2='<motor name="m2" joint="elbow" gear="0" ctrlrange="-5 5"/>'), "limits.torque", REQUIRED),
+    "no torque limit": (dict(m2='<motor name="m2" joint="elbow"/>'), "limits.torque", REQUIRED),
     "actuator damping": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="-5 5" damping="0.1"/>'),
-                         f"{F}: actuator 'm2'", PLAIN + "damping 0.1"),
+                         f"{F}: actuator 'm2'",
+                         "damping 0.1 of its own is not supported: give it to the joint instead"),
     "actuator armature": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="-5 5" armature="0.1"/>'),
-                          f"{F}: actuator 'm2'", PLAIN + "armature 0.1"),
-    "two motors on one joint": (dict(m2=M2 + '<motor name="m2b" joint="elbow" ctrlrange="-5 5"/>'),
-                                f"{F}: actuator 'm2b'",
-                                "drives joint 'elbow', which actuator 'm2' already drives (one motor per joint)"),
-    "actuator on no chain joint": (dict(m2=M2 + '<general name="push" site="ee" ctrlrange="-1 1"/>'),
-                                   f"{F}: actuator 'push'",
-                                   "must drive one of the chain's joints (a joint transmission), got a SITE "
-                                   "transmission"),
-    "zero gear": (dict(m2='<motor name="m2" joint="elbow" gear="0" ctrlrange="-5 5"/>'),
-                  f"{F}: actuator 'm2'", "gear must not be 0"),
-    "no torque limit": (dict(m2='<motor name="m2" joint="elbow"/>'), f"{F}: actuator 'm2'",
-                        "needs a torque limit for joint 'elbow': a ctrlrange or a forcerange (it is neither "
-                        "ctrllimited nor forcelimited)"),
-    "asymmetric ctrlrange": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="-5 8"/>'),
-                             f"{F}: actuator 'm2'", "ctrlrange " + SYMMETRIC + "[-5, 8]"),
-    "asymmetric forcerange": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="-5 5" forcerange="-3 2"/>'),
-                              f"{F}: actuator 'm2'", "forcerange " + SYMMETRIC + "[-3, 2]"),
+                          f"{F}: actuator 'm2'",
+                          "armature 0.1 of its own is not supported: give it to the joint instead"),
     "one-sided range": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="0 5"/>'),
-                        f"{F}: actuator 'm2'", "ctrlrange " + SYMMETRIC + "[0, 5]"),
-    "asymmetric actuatorfrcrange": (dict(elbow=' actuatorfrcrange="-1 2"'), f"{F}: joint 'elbow'",
-                                    "actuatorfrcrange " + SYMMETRIC + "[-1, 2]"),
+                        f"{F}: actuator 'm2' ctrlrange", "must be > 0, got -0.0"),
     "torque limit out of range": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="-2e9 2e9"/>'),
-                                  f"{F}: actuator 'm2' torque limit", "must be <= 1e+09, got 2000000000.0"),
+                                  f"{F}: actuator 'm2' ctrlrange", "must be <= 1e+09, got 2000000000.0"),
+    "asymmetric actuatorfrcrange": (dict(elbow=' actuatorfrcrange="-1 2"'), f"{F}: joint 'elbow'",
+                                    "actuatorfrcrange must be symmetric about 0, [-M, M] with M > 0 (the torque "
+                                    "limit), got [-1, 2]"),
     "tendon": (dict(extra='<tendon><fixed name="coupling"><joint joint="shoulder" coef="1"/>'
                           '<joint joint="elbow" coef="-1"/></fixed></tendon>'),
-               f"{F}: tendon 'coupling'", "tendons are not supported (the model has 1); each chain joint is driven "
-               "by its motor alone"),
+               f"{F}: tendon 'coupling'", "spans a chain joint or a path in space: only tendons among the joints off "
+               "the chain (a gripper's) are supported"),
     "equality constraint": (dict(extra='<equality><joint name="lock" joint1="elbow"/></equality>'),
-                            f"{F}: equality 'lock'", "equality constraints are not supported (a JOINT constraint; "
-                            "the model has 1): a serial chain's joints move independently"),
+                            f"{F}: equality 'lock'", "couples a chain joint: each chain joint must move on its own "
+                            "drive"),
     "flex": (dict(extra='<deformable><flex name="rope" dim="1" body="link1 link2" vertex="0 0 0 0 0 0" '
                         'element="0 1"><edge stiffness="10"/></flex></deformable>'),
              f"{F}: flex 'rope'", "flexes (deformable bodies) are not supported"),
-    "joint damping in the file": (dict(elbow=' damping="0.5"'), f"{F}: joint 'elbow'", "damping " + IN_FILE + "0.5"),
-    "joint armature in the file": (dict(elbow=' armature="0.01"'), f"{F}: joint 'elbow'",
-                                   "armature " + IN_FILE + "0.01"),
-    "joint friction in the file": (dict(elbow=' frictionloss="0.2"'), f"{F}: joint 'elbow'",
-                                   "frictionloss " + IN_FILE + "0.2"),
     "joint stiffness": (dict(elbow=' stiffness="2"'), f"{F}: joint 'elbow'",
                         "stiffness must be 0 in the MJCF (the analytic model has no springs), got 2"),
     "gravity compensation": (dict(link2=' gravcomp="1"'), f"{F}: body 'link2'",
-                             "gravity compensation must be 0, got 1"),
+                             "gravcomp 1 is a force that bypasses the drives, which the analytic model cannot have: "
+                             "use a file without gravcomp"),
     "actuation disabled": (dict(flags='<flag actuation="disable"/>'), f"{F}: option",
                            "flag actuation must stay enabled (the motors and their torque limits need it)"),
     "control clamping disabled": (dict(flags='<flag clampctrl="disable"/>'), f"{F}: option",
@@ -221,14 +207,47 @@ def test_refuses(tmp_path, case):
     assert (e.value.field, e.value.reason) == (field, reason)
 
 
+#: Files taken as they come (the harness drives each chain joint with its own motor): (places,
+#: torque limits [N·m], (damping, armature, frictionloss) of the elbow).
+ACCEPTED = {
+    "a branch, locked": (dict(in_link1='<body name="side_link" pos="0 0.2 0"><joint name="side" axis="0 0 1"/>'
+                                       '<geom size="0.05"/></body>'), [10.0, 5.0], (0.0, 0.0, 0.0)),
+    "a joint below the site, locked": (dict(in_link2='<body name="finger" pos="0.4 0 0"><joint name="grip" '
+                                                     'axis="0 0 1"/><geom size="0.01"/></body>'),
+                                       [10.0, 5.0], (0.0, 0.0, 0.0)),
+    "a position servo with a forcerange": (dict(m2=SERVO.replace("/>", ' forcerange="-4 4"/>')), [10.0, 4.0],
+                                           (0.0, 0.0, 0.0)),
+    "a gain of 2": (dict(m2='<general name="m2" joint="elbow" gainprm="2" ctrlrange="-5 5"/>'), [10.0, 10.0],
+                    (0.0, 0.0, 0.0)),
+    "two motors on one joint: the smaller limit": (dict(m2=M2 + '<motor name="m2b" joint="elbow" ctrlrange="-3 3"/>'),
+                                                   [10.0, 3.0], (0.0, 0.0, 0.0)),
+    "an actuator on a site, removed": (dict(m2=M2 + '<general name="push" site="ee" ctrlrange="-1 1"/>'),
+                                       [10.0, 5.0], (0.0, 0.0, 0.0)),
+    "an asymmetric range: its smaller side": (dict(m2='<motor name="m2" joint="elbow" ctrlrange="-5 8"/>'),
+                                              [10.0, 5.0], (0.0, 0.0, 0.0)),
+    "joint damping, armature and friction": (dict(elbow=' damping="0.5" armature="0.01" frictionloss="0.2"'),
+                                             [10.0, 5.0], (0.5, 0.01, 0.2)),
+}
+
+
+@pytest.mark.parametrize("case", list(ACCEPTED), ids=list(ACCEPTED))
+def test_takes_a_file_as_it_comes(tmp_path, case):
+    places, limits, (damping, armature, friction) = ACCEPTED[case]
+    robot = read_robot(_arm(tmp_path, **places), "ee")
+    assert robot.joint_names == ("shoulder", "elbow")
+    assert robot.torque_limit.tolist() == limits
+    assert (robot.chain.damping[1], robot.chain.armature[1], robot.chain.frictionloss[1]) == (damping, armature,
+                                                                                            friction)
+
+
 def test_refuses_a_missing_site(tmp_path):
     with pytest.raises(InputError) as e:
         read_robot(_arm(tmp_path), "tool")
-    assert (e.value.field, e.value.reason) == ("robot.mjcf: site 'tool'", "missing from the model")
+    assert (e.value.field, e.value.reason) == ("robot.site", "robot.mjcf has no site or body 'tool'")
 
 
 def test_refuses_an_unnamed_chain_joint(tmp_path):
-    path = _arm(tmp_path, m2="")
+    path = _arm(tmp_path, m2="", elbow=' actuatorfrcrange="-5 5"')
     path.write_text(path.read_text().replace('<joint name="elbow"', '<joint'), encoding="utf-8")
     with pytest.raises(InputError) as e:
         read_robot(path, "ee")
@@ -260,7 +279,7 @@ def test_every_file_passes_the_guard(tmp_path):
 
 def test_source_names_the_field(tmp_path):
     with pytest.raises(InputError) as e:
-        read_robot(_arm(tmp_path, m2=""), "ee", source="task.robot")
+        read_robot(_arm(tmp_path, elbow=' type="slide"'), "ee", source="task.robot")
     assert e.value.field == "task.robot: joint 'elbow'"
 
 

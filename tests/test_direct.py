@@ -82,7 +82,7 @@ def test_read_arm_from_the_robot_fields_and_its_errors():
                    "payload": 2.0, "gravity": 9.81}}
     arm, mjcf = read_arm(t, set(), None, None)
     assert mjcf is None and arm.lengths == (0.4, 1.0, 1.0) and arm.payload == 2.0
-    with pytest.raises(ScenarioError, match=r"^robot.site: names a site of robot.mjcf, which is not given$"):
+    with pytest.raises(ScenarioError, match=r"^robot.site: applies to robot.mjcf, which is not given$"):
         read_arm(t, {("robot", "site")}, None, None)
 
 

@@ -148,7 +148,7 @@ def test_paper_file_is_the_schema_defaults():
         if section in ("", "task"):
             continue
         # (robot.base at its default, the origin, is left out of the resolved table)
-        want = {k: v for k, v in defaults(section).items() if k not in ("mjcf", "site", "base")}
+        want = {k: v for k, v in defaults(section).items() if k not in ("mjcf", "site", "base", "offset", "lock")}
         want = {k: ([v] * 3 if FIELDS[section][k].kind == "joints" and not isinstance(v, list) else v)
                 for k, v in want.items()}
         if section == "motion":
@@ -200,7 +200,7 @@ def test_an_unusable_mjcf_is_a_scenario_error_and_a_loader_bug_is_not(tmp_path):
     text = '[robot]\nmjcf = "arm.xml"\n'
 
     class Unusable:
-        def read(self, path, site):
+        def read(self, path, site, **options):
             raise InputError("motor m2", "must be a <motor> with gear 1 (torque equals control)")
 
     with pytest.raises(ScenarioError) as e:
@@ -209,7 +209,7 @@ def test_an_unusable_mjcf_is_a_scenario_error_and_a_loader_bug_is_not(tmp_path):
     assert str(e.value) == "robot.mjcf: motor m2: must be a <motor> with gear 1 (torque equals control)"
 
     class Buggy:
-        def read(self, path, site):
+        def read(self, path, site, **options):
             raise ValueError("an unexpected failure")
 
     with pytest.raises(ValueError, match="^an unexpected failure$") as e:

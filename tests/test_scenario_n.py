@@ -113,7 +113,7 @@ def test_an_evaluation_of_six_joints_matches_the_analytic_torque(ur5e):
      "a keyframe's name must be 1 to 64 printable characters, got ''"),
     ({"motion": 'model = ["scurve", "quintic"]'}, "motion.model",
      "expected one model or 6, one per joint of the arm, got 2"),
-    ({"robot": 'mjcf = "ur5e.xml"\nsite = "tool"'}, "robot.mjcf: site 'tool'", "missing from the model"),
+    ({"robot": 'mjcf = "ur5e.xml"\nsite = "tool"'}, "robot.site", "robot.mjcf has no site or body 'tool'"),
 ])
 def test_vectors_that_do_not_fit_the_arm_name_the_field(sections, field, reason):
     with pytest.raises(InputError) as e:

@@ -166,13 +166,16 @@ def test_the_chain_and_its_joint_terms_are_the_whole_plant(name):
     lo, hi = joint_ranges(model)
     q, qd, qdd = random_states(200, 1, model.nv, lo, hi)
     mj = mujoco_terms(model, q, qd, qdd)
-    tau = arms.inverse_dynamics(q, qd, qdd, chain) + model.dof_armature * qdd + model.dof_damping * qd
+    # the chain read carries the file's armature, damping and frictionloss
+    assert np.array_equal(chain.armature, model.dof_armature) and np.array_equal(chain.damping, model.dof_damping)
+    assert np.array_equal(chain.frictionloss, model.dof_frictionloss)
+    tau = arms.inverse_dynamics(q, qd, qdd, chain.replace(frictionloss=np.zeros(chain.n)))
     assert np.abs(tau - mj["torque"]).max() <= 1e-9  # N·m, round-off (RELATIVE: ~1e-14)
-    friction = mujoco_friction_law(model, model.dof_frictionloss, qd, qdd)
+    friction = mujoco_friction_law(model, chain.frictionloss, qd, qdd)
     assert np.abs(friction - mj["friction"]).max() <= 1e-9
     # the terms matter: without them the comparison fails wherever the file has them
     if np.any(model.dof_armature):
-        assert np.abs(arms.inverse_dynamics(q, qd, qdd, chain) - mj["torque"]).max() > 1e-3
+        assert np.abs(arms.inverse_dynamics(q, qd, qdd, chain.rigid()) - mj["torque"]).max() > 1e-3
 
 
 @pytest.mark.parametrize("edit, message", [

@@ -23,7 +23,8 @@ from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 
 __all__ = ["BACKENDS", "Arm", "box_rows", "check_arm", "end_effector", "gravity_torque", "inverse_dynamics",
-           "kernel_plant", "link_inertials", "mass_matrix", "row_torques", "skeleton", "torque_backend", "worst_case"]
+           "joint_effects", "kernel_plant", "link_inertials", "mass_matrix", "row_torques", "skeleton",
+           "torque_backend", "without", "worst_case"]
 
 #: The torque back ends, by the names of their kernels (workcycle.optimizer.kernels).
 BACKENDS = ("closed_form", "chain")
@@ -78,6 +79,21 @@ def link_inertials(arm: Arm) -> np.ndarray:
     return np.column_stack([arm.masses, np.asarray(arm.inertia, dtype=float)])
 
 
+def joint_effects(arm: Arm) -> dict[str, np.ndarray]:
+    """The arm's own joint effects, name -> (n,): armature [kg·m²], damping [N·m·s/rad] and
+    frictionloss [N·m] (a chain's, read from its file; zeros for the 3R arm, which has none)."""
+    if isinstance(arm, Chain):
+        return {name: getattr(arm, name) for name in chain.JOINT_EFFECTS}
+    return {name: np.zeros(arm.n) for name in chain.JOINT_EFFECTS}
+
+
+def without(arm: Arm, *effects: str) -> Arm:
+    """The arm with some of its joint effects (names of :func:`joint_effects`) set to 0."""
+    if isinstance(arm, Chain) and effects:
+        return arm.replace(**{name: np.zeros(arm.n) for name in effects})
+    return arm
+
+
 def check_arm(arm) -> None:
     """Raise InputError("arm") unless arm is an arm model."""
     if not isinstance(arm, (ArmParams, Chain)):
@@ -100,12 +116,13 @@ def box_rows(box: Uncertainty, arm: Arm):
         return box.coefficient_rows(arm)
     zeros = np.zeros(arm.n)
     rows = []
+    rigid = arm.rigid()  # a row's torque is its parameter's alone: no joint effects
     if box.payload:
-        rows.append(arm.replace(mass=zeros, inertia=np.zeros((arm.n, 3, 3)), payload=box.payload))
+        rows.append(rigid.replace(mass=zeros, inertia=np.zeros((arm.n, 3, 3)), payload=box.payload))
     for i, s in enumerate(box.mass_scale):
         if s:
             keep = np.arange(arm.n) == i
-            rows.append(arm.replace(mass=np.where(keep, s * arm.mass, 0.0),
+            rows.append(rigid.replace(mass=np.where(keep, s * arm.mass, 0.0),
                                     inertia=np.where(keep[:, None, None], s * arm.inertia, 0.0), payload=0.0))
     return tuple(rows)
 
@@ -122,22 +139,28 @@ def row_torques(rows, q, qd, qdd, arm: Arm) -> np.ndarray:
 
 def worst_case(box: Uncertainty, rows, q, qd, qdd, arm: Arm) -> np.ndarray:
     """The worst |τ_j| over the box along states q, qd, qdd (..., n) [rad, rad/s, rad/s²] ->
-    (..., n) [N·m]: :meth:`Uncertainty.worst_torque` with the rows' torques."""
+    (..., n) [N·m]: :meth:`Uncertainty.worst_torque` with the rows' torques, plus a chain's whole
+    static friction where a joint is at rest (the bound the kernels' peaks use)."""
     tau = inverse_dynamics(q, qd, qdd, arm)
-    return box.worst_torque(tau, qd, qdd, row_torques(rows, q, qd, qdd, arm))
+    worst = box.worst_torque(tau, qd, qdd, row_torques(rows, q, qd, qdd, arm))
+    if isinstance(arm, Chain) and arm.frictionloss.any():  # at rest, the chain's whole static friction
+        worst = worst + chain.static_friction(qd, arm)
+    return worst
 
 
 def kernel_plant(arm: Arm, box: Uncertainty, rows) -> tuple:
     """The plant tuple the arm's kernel takes (workcycle.optimizer.kernels), its box included:
     for the 3R arm (k, rows, terms); for a chain its kernel_arrays, then the rows' moment,
-    inertia and mass stacked, then terms. terms is (3, n) of the joint effects' half-widths, or
-    (3, 0) when the box has none."""
+    inertia and mass stacked, then terms, then the chain's own joint effects
+    (:func:`workcycle.optimizer.arm.chain.effect_arrays`). terms is (3, n) of the box's joint
+    effects' half-widths (zeros where it has rows but none), or (3, 0) for an empty box."""
     effects = box.damping.any() or box.friction.any() or box.armature.any()
-    terms = np.ascontiguousarray(box.joint_terms()) if effects else np.zeros((3, 0))
+    # With rows, the kernels read terms for every joint: zeros where the box has no joint effects.
+    terms = np.ascontiguousarray(box.joint_terms()) if effects or len(rows) else np.zeros((3, 0))
     if isinstance(arm, ArmParams):
         return dynamics_coefficients(arm), np.ascontiguousarray(np.reshape(rows, (-1, 8))), terms
     n = arm.n
     stacked = [chain.kernel_arrays(r)[2:5] for r in rows]
     row_arrays = tuple(np.ascontiguousarray(np.array([a[k] for a in stacked]).reshape((len(rows), *shape)))
                        for k, shape in enumerate(((n, 3), (n, 6), (n,))))
-    return (*chain.kernel_arrays(arm), *row_arrays, terms)
+    return (*chain.kernel_arrays(arm), *row_arrays, terms, chain.effect_arrays(arm))

@@ -26,7 +26,9 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import frozen
 
 __all__ = [
+    "JOINT_EFFECTS",
     "Chain",
+    "effect_arrays",
     "frame_origins",
     "gravity_torque",
     "inverse_dynamics",
@@ -34,6 +36,7 @@ __all__ = [
     "mass_matrix",
     "positions",
     "quat_to_matrix",
+    "static_friction",
 ]
 
 #: How far from 1 the norm of a joint axis or a body quaternion may be. MuJoCo normalises both
@@ -44,6 +47,9 @@ UNIT_NORM_TOL = 1e-9
 #: How far from symmetric an inertia tensor may be, relative to its largest entry. A tensor
 #: built as R·diag·Rᵀ is symmetric to a few ulps; 1e-12 catches a transposed or mistyped one.
 SYMMETRY_TOL = 1e-12
+
+#: The joint effects of a chain, the fields that are each (n,) and >= 0.
+JOINT_EFFECTS = ("armature", "damping", "frictionloss")
 
 
 def quat_to_matrix(quat) -> np.ndarray:
@@ -77,6 +83,12 @@ class Chain:
       gravity: (3,) gravitational acceleration in the base frame [m/s²], e.g. (0, 0, -9.81).
       payload: point mass at the site, carried by the last body [kg].
       site: (3,) the end-effector site in the last body's frame [m].
+      armature: (n,) rotor inertia reflected to each joint [kg·m²]: armature·q̈ (MuJoCo's
+        ``armature``).
+      damping: (n,) viscous damping of each joint [N·m·s/rad]: damping·q̇.
+      frictionloss: (n,) Coulomb friction of each joint [N·m]: frictionloss·sign(q̇) in motion;
+        at rest the static friction takes any value within ±frictionloss, so a torque bound
+        adds the whole of it there (:func:`static_friction`).
     """
 
     pos: np.ndarray
@@ -89,6 +101,9 @@ class Chain:
     gravity: np.ndarray
     payload: float = 0.0
     site: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    armature: np.ndarray | None = None
+    damping: np.ndarray | None = None
+    frictionloss: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         mass = np.array(self.mass, dtype=float)
@@ -97,8 +112,15 @@ class Chain:
         n = mass.size
         fields = {"pos": (n, 3), "quat": (n, 4), "axis": (n, 3), "anchor": (n, 3), "mass": (n,),
                   "com": (n, 3), "inertia": (n, 3, 3), "gravity": (3,), "site": (3,)}
+        for name in JOINT_EFFECTS:
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.zeros(n))
+            fields[name] = (n,)
         for name, shape in fields.items():
             object.__setattr__(self, name, frozen(name, getattr(self, name), shape))
+        for name in JOINT_EFFECTS:
+            if np.any(getattr(self, name) < 0):
+                raise InputError(name, f"must be >= 0 on every joint, got {getattr(self, name).tolist()}")
         for name in ("axis", "quat"):
             norm = np.linalg.norm(getattr(self, name), axis=-1)
             bad = np.flatnonzero(np.abs(norm - 1.0) > UNIT_NORM_TOL)
@@ -119,6 +141,16 @@ class Chain:
     @property
     def n(self) -> int:  # the number of joints
         return self.mass.size
+
+    @property
+    def has_effects(self) -> bool:
+        """True when a joint has armature, damping or Coulomb friction."""
+        return bool(self.armature.any() or self.damping.any() or self.frictionloss.any())
+
+    def rigid(self) -> Chain:
+        """The same chain without its joint effects (armature, damping, friction)."""
+        zeros = np.zeros(self.n)
+        return self.replace(armature=zeros, damping=zeros, frictionloss=zeros)
 
     def replace(self, **changes) -> Chain:
         """A copy with some fields changed (e.g. ``chain.replace(payload=3.0)``), validated again."""
@@ -226,15 +258,34 @@ def inverse_dynamics(q, qd, qdd, chain: Chain) -> np.ndarray:
       q, qd, qdd: (..., n) joint angles [rad], velocities [rad/s], accelerations [rad/s²]; they
         broadcast together.
     Returns:
-      (..., n) joint torques [N·m]: M(q)·q̈ + c(q, q̇) + g(q) (MuJoCo's ``qfrc_inverse`` for a
-      model without armature, damping, friction or contacts).
+      (..., n) joint torques [N·m]: M(q)·q̈ + c(q, q̇) + g(q) + armature·q̈ + damping·q̇ +
+      frictionloss·sign(q̇) (MuJoCo's ``qfrc_inverse`` of the chain's model without contacts and
+      limits, for frictionloss 0).
     """
     rot, offset, moment, inertia, mass, g, _ = _prepared(chain)
     batch, (q, qd, qdd) = _states(chain, q=q, qd=qd, qdd=qdd)
     out = np.empty_like(q)
     if q.shape[0]:
         chain_rnea.inverse_batch(q, qd, qdd, rot, offset, moment, inertia, mass, g, out)
+    if chain.has_effects:  # the order of the compiled kernel's sums (workcycle.optimizer.kernels.chain)
+        out = out + chain.armature * qdd + chain.damping * qd + chain.frictionloss * np.sign(qd)
     return out.reshape(batch + (chain.n,))
+
+
+def static_friction(qd, chain: Chain) -> np.ndarray:
+    """(..., n) what a torque bound adds at rest [N·m]: the whole static friction frictionloss_j
+    where q̇_j = 0, else 0 (qd: (..., n) joint velocities [rad/s])."""
+    qd = np.asarray(qd, dtype=float)
+    return np.where(qd == 0.0, chain.frictionloss, 0.0)
+
+
+def effect_arrays(chain: Chain) -> np.ndarray:
+    """(3, n) the joint effects as the compiled kernel takes them: rows damping [N·m·s/rad],
+    frictionloss [N·m], armature [kg·m²]; (3, 0) for a chain without any (read-only)."""
+    out = (np.ascontiguousarray(np.stack([chain.damping, chain.frictionloss, chain.armature]))
+           if chain.has_effects else np.zeros((3, 0)))
+    out.flags.writeable = False
+    return out
 
 
 def gravity_torque(q, chain: Chain) -> np.ndarray:
@@ -249,14 +300,16 @@ def mass_matrix(q, chain: Chain) -> np.ndarray:
     Args:
       q: (..., n) joint angles [rad].
     Returns:
-      (..., n, n) symmetric positive semi-definite mass matrix [kg·m²] (MuJoCo's ``mj_fullM``
-      without armature).
+      (..., n, n) symmetric positive semi-definite mass matrix [kg·m²], armature on its
+      diagonal (MuJoCo's ``mj_fullM``).
     """
     rot, offset, moment, inertia, mass, _, _ = _prepared(chain)
     batch, (q,) = _states(chain, q=q)
     out = np.empty((q.shape[0], chain.n, chain.n))
     if q.shape[0]:
         chain_rnea.mass_batch(q, rot, offset, moment, inertia, mass, out)
+        if chain.armature.any():
+            out += np.diag(chain.armature)
     return out.reshape(batch + (chain.n, chain.n))
 
 

@@ -88,7 +88,8 @@ class ArmParams:
 
 
 #: The paper's arm: Tab. 2 and the inertia tensors of spec §1, the scenario schema's defaults.
-PAPER_ARM = ArmParams(**{k: v for k, v in defaults("robot").items() if k not in ("mjcf", "site", "base")})
+PAPER_ARM = ArmParams(**{k: defaults("robot")[k]
+                         for k in ("lengths", "masses", "com", "inertia", "payload", "gravity")})
 
 # Indices into the coefficient vector returned by dynamics_coefficients.
 K0, KA, KB, KC, KD, KE, KG2, KG3 = range(8)

@@ -48,13 +48,13 @@ class Field:
 
     kind is one of float, int, bool, str, joints (per joint: a scalar, or one number per joint,
     fitted to the arm's n joints by :func:`fit_joints`), vec3s (exactly 3), mat33, point (a task
-    point) and models (one motion model or one per joint); lo, hi bound every number
+    point), lock (joint names to numbers) and models (one motion model or one per joint); lo, hi bound every number
     (open where lo_open, hi_open), and every numeric field has both, finite; choices list the
     strings allowed. allow_inf admits +inf beyond hi as well, where it means "no limit".
     any_arm: the default where the paper's per-joint list does not fit: a number, or DERIVED.
     """
 
-    kind: str  # float, int, bool, str, joints, vec3s, pose, mat33, point, models
+    kind: str  # float, int, bool, str, joints, vec3s, pose, mat33, point, lock, models
     default: Any
     unit: str = ""
     doc: str = ""
@@ -77,13 +77,20 @@ FIELDS: dict[str, dict[str, Field]] = {
         "seed": Field("int", 1, lo=0, hi=SEED_MAX, doc="seed of numpy.random.default_rng for the search"),
     },
     "robot": {
-        "mjcf": Field("str", "", doc="MJCF file to read the arm from (relative to the scenario): any "
-                      "serial chain of hinge joints, each driven by a motor; when set, the other robot "
-                      "fields except payload and site must be left out, its motor ranges are the "
-                      "torque limits, and the payload defaults to the model's"),
-        "site": Field("str", "", doc="the end-effector site of robot.mjcf, where the payload sits "
-                      "(empty: the model's only site); an MJCF of the paper's arm's layout is read in its "
-                      "closed form, any other as a general chain"),
+        "mjcf": Field("str", "", doc="MJCF file to read the arm from (relative to the scenario), as it comes: "
+                      "any fixed-base arm whose chain to the end effector is of hinges, with actuators of any "
+                      "kind (the harness drives each chain joint with a motor of its own); when set, the other "
+                      "robot fields except payload, site, offset, lock and base must be left out, the file's "
+                      "force ranges are the torque limits (limits.torque where it gives a joint none), and the "
+                      "payload defaults to the model's"),
+        "site": Field("str", "", doc="the end effector of robot.mjcf, a site or a body (its origin), where "
+                      "the payload sits (empty: the model's one site at the end of the chain); an MJCF of "
+                      "the paper's arm's layout is read in its closed form, any other as a general chain"),
+        "offset": Field("vec3s", [0.0, 0.0, 0.0], "m", "the end effector's offset from robot.site, in its "
+                        "frame (robot.mjcf only)", lo=-10.0, hi=10.0),
+        "lock": Field("lock", {}, "rad or m", "joints off the chain (a gripper's fingers) locked at a value, "
+                      "e.g. { finger_left = 0.02 } (robot.mjcf only); default: the file's 'home' keyframe, "
+                      "else the middle of the joint's range", lo=-1000.0, hi=1000.0),
         "lengths": Field("vec3s", [0.4, 1.0, 1.0], "m", "link lengths l1, l2, l3", lo=0, lo_open=True, hi=100.0),
         "masses": Field("vec3s", [0.9, 1.2, 1.0], "kg", "link masses m1, m2, m3", lo=0, lo_open=True, hi=1e6),
         "com": Field("vec3s", [0.2, 0.5, 0.5], "m", "centre of mass of each link from its proximal joint",
@@ -339,6 +346,13 @@ def check_value(where: str, value, f: Field):
         return [_numbers(f"{where}[{i}]", row, f, 3) for i, row in enumerate(value)]
     if f.kind == "point":
         return _point(where, value)
+    if f.kind == "lock":
+        if not isinstance(value, dict):
+            raise ScenarioError(where, f"expected a table {{joint = value, ...}}, got {_short(value)}")
+        for name in value:
+            if not (1 <= len(name) <= 64 and name.isprintable()):
+                raise ScenarioError(where, f"a joint's name must be 1 to 64 printable characters, got {name!r}")
+        return {name: float(check_number(f"{where}.{name}", v, f)) for name, v in value.items()}
     if f.kind == "models":
         if isinstance(value, str):
             names = [value]

@@ -20,29 +20,32 @@ from workcycle.optimizer.base.errors import InputError, ScenarioError
 from workcycle.optimizer.base.files import mjcf_files
 from workcycle.optimizer.config.schema import FIELDS, fit_joints
 
-__all__ = ["RobotReader", "fit_fields", "read_arm", "resolve_point"]
+__all__ = ["RobotReader", "file_options", "fit_fields", "read_arm", "resolve_point"]
 
 
 class RobotReader(Protocol):
     """What the simulator provides to read arms (``workcycle.sim.plant.robot.READER``)."""
 
-    def read(self, mjcf: Path, site: str) -> tuple[Arm, np.ndarray, str]:
-        """The arm an MJCF file describes, with the payload the model carries, its motors'
-        torque limits (n,) [N·m], and the end-effector site's name (site, or for "" the one the
-        reader chose; "" for a 3R arm, whose site is fixed). Raises InputError naming the
-        element that cannot be used."""
+    def read(self, mjcf: Path, site: str, *, offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None
+             ) -> tuple[Arm, np.ndarray, str]:
+        """The arm an MJCF file describes, with the payload the model carries, its torque limits
+        (n,) [N·m] (the file's, else torque_limit's), and the end effector's name (site, or for
+        "" the one the reader chose; "" for a 3R arm, whose site is fixed). offset (3,) [m] moves
+        the end effector in its frame; lock maps joints off the chain to their values. Raises
+        InputError naming the element that cannot be used."""
 
     def solve_point(self, arm: Arm, mjcf: Path | None, site: str, point: np.ndarray, near: np.ndarray | str,
-                    field: str) -> np.ndarray:
-        """(n,) joint angles [rad] that put the site at point (3,) [m], found from near (n,)
-        [rad] or from the model's keyframe of that name; UnreachableError (naming field, stating
-        the residual) when none is found."""
+                    field: str, *, offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> np.ndarray:
+        """(n,) joint angles [rad] that put the end effector (read as :meth:`read` does) at point
+        (3,) [m], found from near (n,) [rad] or from the model's keyframe of that name;
+        UnreachableError (naming field, stating the residual) when none is found."""
 
 
 def _mjcf_path(robot: dict, given: set, source: Path | None) -> Path:
     """The MJCF file robot.mjcf names, with every file it names checked by the one file guard
     (:func:`workcycle.optimizer.base.files.mjcf_files`), and no other robot field given."""
-    clash = sorted(k for (s, k) in given if s == "robot" and k not in ("mjcf", "payload", "site", "base"))
+    clash = sorted(k for (s, k) in given if s == "robot" and k not in ("mjcf", "payload", "site", "base", "offset",
+                                                                        "lock"))
     if clash:
         raise ScenarioError(f"robot.{clash[0]}", "cannot be given together with robot.mjcf")
     base = source.parent if source else Path.cwd()
@@ -64,7 +67,7 @@ def _arm_from_file(t: dict, given: set, mjcf: Path, reader: RobotReader | None) 
         raise ScenarioError("robot.mjcf", "reading an MJCF needs the simulator (use the workcycle CLI)")
     robot = t["robot"]
     try:
-        arm, motor_limits, robot["site"] = reader.read(mjcf, robot["site"])
+        arm, motor_limits, robot["site"] = reader.read(mjcf, robot["site"], **file_options(t, given))
     except InputError as e:  # a model that cannot be used; any other exception is a bug
         if e.field.startswith("robot."):
             raise ScenarioError(e.field, e.reason) from None
@@ -88,14 +91,22 @@ def _arm_from_file(t: dict, given: set, mjcf: Path, reader: RobotReader | None) 
     return arm
 
 
+def file_options(t: dict, given: set) -> dict:
+    """How the reader makes robot.mjcf torque-driven: robot.offset, robot.lock, and limits.torque
+    where the scenario gives it (used where the file gives a joint no limit)."""
+    return {"offset": tuple(t["robot"]["offset"]), "lock": tuple(t["robot"]["lock"].items()),
+            "torque_limit": t["limits"]["torque"] if ("limits", "torque") in given else None}
+
+
 def read_arm(t: dict, given: set, source: Path | None, reader: RobotReader | None) -> tuple[Arm, Path | None]:
     """The arm, from robot.mjcf or from the robot fields, and the MJCF file (or None)."""
     robot = t["robot"]
     if robot["mjcf"]:
         mjcf = _mjcf_path(robot, given, source)
         return _arm_from_file(t, given, mjcf, reader), mjcf
-    if ("robot", "site") in given:
-        raise ScenarioError("robot.site", "names a site of robot.mjcf, which is not given")
+    for key in ("site", "offset", "lock"):
+        if ("robot", key) in given:
+            raise ScenarioError(f"robot.{key}", "applies to robot.mjcf, which is not given")
     try:
         return ArmParams(lengths=robot["lengths"], masses=robot["masses"], com=robot["com"],
                          inertia=robot["inertia"], payload=robot["payload"],
@@ -105,7 +116,7 @@ def read_arm(t: dict, given: set, source: Path | None, reader: RobotReader | Non
 
 
 def resolve_point(where: str, spec: dict, arm: Arm, mjcf: Path | None, site: str, given: bool,
-                  reader: RobotReader | None) -> np.ndarray:
+                  reader: RobotReader | None, options: dict | None = None) -> np.ndarray:
     """(n,) joint angles of a task point [rad]; an unreachable point names ``where``."""
     n = arm.n
     if "joints" in spec:
@@ -136,8 +147,8 @@ def resolve_point(where: str, spec: dict, arm: Arm, mjcf: Path | None, site: str
     if reader is None:
         raise ScenarioError(where, "solving a point from near needs the simulator (use the workcycle CLI)")
     try:
-        return np.asarray(reader.solve_point(arm, mjcf, site, np.array(spec["point"], dtype=float), near, where),
-                          dtype=float)
+        return np.asarray(reader.solve_point(arm, mjcf, site, np.array(spec["point"], dtype=float), near, where,
+                                             **(options or {})), dtype=float)
     except InputError as e:
         raise ScenarioError(e.field, e.reason) from None
 

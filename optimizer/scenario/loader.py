@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import tomllib
 import unicodedata
 from pathlib import Path
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from workcycle.optimizer.arm.backend import Arm, link_inertials
-from workcycle.optimizer.arm.chain import Chain
+from workcycle.optimizer.arm.chain import JOINT_EFFECTS, Chain
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError, ScenarioError
 from workcycle.optimizer.base.files import MAX_SCENARIO_BYTES, read_text
@@ -30,9 +29,10 @@ from workcycle.optimizer.config.schema import (
 )
 from workcycle.optimizer.config.settings import SearchSettings, UncertaintySettings, ValidationSettings
 from workcycle.optimizer.problem.objective import Problem
-from workcycle.optimizer.scenario.cell import RobotReader, fit_fields, read_arm, resolve_point
+from workcycle.optimizer.scenario.cell import RobotReader, file_options, fit_fields, read_arm, resolve_point
 from workcycle.optimizer.scenario.gains import derive_gains
 from workcycle.optimizer.scenario.placement import ORIGIN, is_origin, point_in_base
+from workcycle.optimizer.scenario.toml_text import to_toml
 
 __all__ = [
     "ASSETS",
@@ -110,6 +110,8 @@ class Scenario:
         point and near; or point, reach and elbow); resolved["task"] holds the joints solved.
       base: robot.base, (x, y, z, yaw) [m, rad]: where the arm stands in the world
         (:mod:`workcycle.optimizer.scenario.placement`).
+      offset: robot.offset (3,) [m], the end effector's offset from robot.site in its frame.
+      lock: robot.lock, (joint, value) pairs [rad or m] of joints off a chain's path.
     """
 
     name: str
@@ -125,6 +127,8 @@ class Scenario:
     resolved: dict
     points: dict = dataclasses.field(default_factory=dict)
     base: tuple[float, ...] = ORIGIN
+    offset: tuple[float, ...] = (0.0, 0.0, 0.0)
+    lock: tuple[tuple[str, float], ...] = ()
 
 
 #: Longest scenario name [characters]; it becomes part of run folder names.
@@ -247,9 +251,12 @@ def _resolved(t: dict, q_a: np.ndarray, q_b: np.ndarray, arm: Arm, mjcf: Path | 
     if isinstance(arm, Chain):  # a chain's numbers are its file's: the table names the file
         resolved["robot"] = {"mjcf": str(mjcf), "site": t["robot"]["site"], "payload": arm.payload,
                              "base": t["robot"]["base"]}
+        for key, value in (("offset", t["robot"]["offset"]), ("lock", t["robot"]["lock"])):
+            if any(value):  # the defaults left out, as before the fields existed
+                resolved["robot"][key] = value
     else:  # a 3R arm's copy carries the arm's numbers, whatever file they were read from
-        resolved["robot"].pop("mjcf")
-        resolved["robot"].pop("site")
+        for key in ("mjcf", "site", "offset", "lock"):
+            resolved["robot"].pop(key)
     if is_origin(t["robot"]["base"]):  # the default: left out, as before the field existed
         resolved["robot"].pop("base")
     return resolved
@@ -269,7 +276,9 @@ def resolved_with_mjcf(scenario: Scenario, mjcf: str) -> dict:
     table = {s: (dict(v) if isinstance(v, dict) else v) for s, v in scenario.resolved.items()}
     robot = {"mjcf": mjcf}
     if isinstance(scenario.problem.arm, Chain):
-        robot["site"] = scenario.resolved["robot"]["site"]
+        for key in ("site", "offset", "lock"):
+            if key in scenario.resolved["robot"]:
+                robot[key] = scenario.resolved["robot"][key]
     robot["payload"] = scenario.resolved["robot"]["payload"]
     if "base" in scenario.resolved["robot"]:
         robot["base"] = scenario.resolved["robot"]["base"]
@@ -304,8 +313,9 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
     fit_fields(t, given, arm.n)
     site = t["robot"]["site"]
     base = tuple(t["robot"]["base"])  # Cartesian points are the world's: solved in the base frame
+    options = file_options(t, given) if mjcf is not None else None
     q_a, q_b = (resolve_point(f"task.{k}", point_in_base(t["task"][k], base), arm, mjcf, site,
-                              ("task", k) in given, reader) for k in ("start", "end"))
+                              ("task", k) in given, reader, options) for k in ("start", "end"))
     if np.array_equal(q_a, q_b):
         raise ScenarioError("task.end", "equals task.start, so there is no motion to optimise")
     _check_sampling(t)
@@ -326,6 +336,8 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
                                                                            "max_final_error")}),
         mjcf=mjcf,
         site=site,
+        offset=tuple(t["robot"]["offset"]),
+        lock=tuple(t["robot"]["lock"].items()),
         source=source,
         base=base,
         resolved=_resolved(t, q_a, q_b, arm, mjcf),
@@ -348,39 +360,6 @@ def load(path: str | Path | None = None, reader: RobotReader | None = None) -> S
     return loads(text, source=p.resolve(), reader=reader)
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, str):
-        # JSON escapes quotes, backslashes and control characters as TOML's basic strings
-        # want them; TOML also forbids a raw DEL
-        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(a)}" for k, a in v.items()) + " }"
-    raise TypeError(type(v))
-
-
-def to_toml(resolved: dict) -> str:
-    """Write a resolved scenario table back as TOML (top-level keys first, then sections)."""
-    lines = []
-    for k, v in resolved.items():
-        if not isinstance(v, dict):
-            lines.append(f"{k} = {_toml_value(v)}")
-    for k, v in resolved.items():
-        if isinstance(v, dict):
-            lines.append("")
-            lines.append(f"[{k}]")
-            for kk, vv in v.items():
-                lines.append(f"{kk} = {_toml_value(vv)}")
-    return "\n".join(lines) + "\n"
-
-
 #: The sections of the resolved table that a fingerprint covers: what defines the problem x
 #: solves and how its replay is checked (and [uncertainty], when its box is not empty). The
 #: name, description, seed and search settings say how an x was found or labelled, not what
@@ -391,7 +370,10 @@ FINGERPRINT_SECTIONS = ("robot", "task", "motion", "limits", "objective", "valid
 def _chain_digest(chain: Chain) -> str:
     """sha256 of a chain's numbers (all but the payload, which the robot table holds)."""
     h = hashlib.sha256()
-    for name in ("pos", "quat", "axis", "anchor", "mass", "com", "inertia", "gravity", "site"):
+    names = ("pos", "quat", "axis", "anchor", "mass", "com", "inertia", "gravity", "site")
+    if chain.has_effects:  # a chain without them keeps the digest it had before they existed
+        names += JOINT_EFFECTS
+    for name in names:
         h.update(np.ascontiguousarray(getattr(chain, name), dtype="<f8").tobytes())
     return h.hexdigest()
 

@@ -121,7 +121,7 @@ def environment(scenario: Scenario, x, plant: Plant | None = None,
     """
     pr = scenario.problem
     if plant is None:
-        plant = Plant(pr.arm, mjcf=scenario.mjcf, site=scenario.site)
+        plant = Plant.of(scenario)
     task = WorkCycleTask(scenario, x, feedforward, plant.drives())
     model = plant.build(np.array(pr.torque_limit, dtype=float), scenario.validation.timestep)
     physics = dm_mujoco.Physics.from_model(MjModel(model))

@@ -287,15 +287,19 @@ def compare_all(arm, model, q, qd, qdd, tol, mass_tol, rel_tol=RELATIVE_TOLERANC
       q, qd, qdd: (k, n) joint angles [rad], velocities [rad/s], accelerations [rad/s²].
       tol: torque tolerance [N·m].  mass_tol: mass-matrix tolerance [kg·m²].
       rel_tol: the relative tolerance where an absolute one is exceeded.
-      frictionloss: scalar or (n,) the analytic model's dry friction of each joint [N·m].
+      frictionloss: scalar or (n,) dry friction of each joint [N·m] the plant adds to the arm's own.
     Returns:
       "torque", "bias", "gravity", "mass_matrix" and "friction" -> Comparison.
     """
     mj = mujoco_terms(model, q, qd, qdd)
-    fl = np.broadcast_to(np.asarray(frictionloss, dtype=float), (model.nv,))
+    fl = arms.joint_effects(arm)["frictionloss"] + np.broadcast_to(np.asarray(frictionloss, dtype=float), (model.nv,))
+    frictionless = arms.without(arm, "frictionloss")  # friction is compared on its own
+    rigid = arms.without(arm, "frictionloss", "damping")  # qfrc_bias has no passive forces
     return {
-        "torque": _compare("torque", "N·m", arms.inverse_dynamics(q, qd, qdd, arm), mj["torque"], tol, rel_tol),
-        "bias": _compare("bias", "N·m", arms.inverse_dynamics(q, qd, np.zeros_like(qd), arm), mj["bias"], tol, rel_tol),
+        "torque": _compare("torque", "N·m", arms.inverse_dynamics(q, qd, qdd, frictionless), mj["torque"], tol,
+                           rel_tol),
+        "bias": _compare("bias", "N·m", arms.inverse_dynamics(q, qd, np.zeros_like(qd), rigid), mj["bias"], tol,
+                         rel_tol),
         "gravity": _compare("gravity", "N·m", arms.gravity_torque(q, arm), mj["gravity"], tol, rel_tol),
         "mass_matrix": _compare("mass_matrix", "kg·m²", arms.mass_matrix(q, arm), mj["mass_matrix"], mass_tol, rel_tol),
         "friction": _compare("friction", "N·m", mujoco_friction_law(model, fl, qd, qdd), mj["friction"], tol,
@@ -325,7 +329,7 @@ def regress(scenario: Scenario, x=PAPER_X, samples: int = 1000, seed: int = 0,
         raise InputError("samples", f"expected a whole number >= 0, got {samples!r}")
     pr = scenario.problem
     x = np.asarray(x, dtype=float)
-    plant = Plant(pr.arm, mjcf=scenario.mjcf, site=scenario.site)
+    plant = Plant.of(scenario)
     model = plant.build(pr.torque_limit, scenario.validation.timestep)
     t, _ = plan_times(scenario, x)
     q, qd, qdd = pr.trajectory(x, t)

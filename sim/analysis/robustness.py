@@ -247,7 +247,7 @@ def robustness(scenario: Scenario, x, n: int | None = None, seed: int = 0, range
     from workcycle.sim.validate.checks import validate
 
     box = scenario_box(scenario, ranges)
-    nominal = Plant(scenario.problem.arm, mjcf=scenario.mjcf, site=scenario.site)
+    nominal = Plant.of(scenario)
     count = scenario.uncertainty.plants if n is None else n
     cases = box_plants(nominal, box, count, seed)
     thresholds = perturbed_thresholds(scenario, x, box)

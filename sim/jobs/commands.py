@@ -137,7 +137,7 @@ def task_points(sc: Scenario) -> dict:
             site = arms.end_effector(q, sc.problem.arm)
             row.update({key: spec[key] for key in ("point", "near", "reach", "elbow") if key in spec})
             row.update(site=site, error=float(np.linalg.norm(site - np.array(spec["point"], dtype=float))))
-            if "near" in spec:
+            if "near" in spec and not isinstance(spec["near"], str):  # angles, not a keyframe's name
                 row["moved"] = q - np.array(spec["near"], dtype=float)
         out[k] = row
     return out

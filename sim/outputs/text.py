@@ -62,8 +62,11 @@ def task_lines(task: dict) -> list[str]:
         if "point" not in row:
             continue
         point = ", ".join(f"{a:g}" for a in row["point"])
-        how = (f"near {_angles(row['near'])}" if "near" in row
-               else f"reach {row['reach']:+d}, elbow {row['elbow']:+d}")
+        if "near" in row:
+            how = (f"near keyframe {row['near']!r}" if isinstance(row["near"], str)
+                   else f"near {_angles(row['near'])}")
+        else:
+            how = f"reach {row['reach']:+d}, elbow {row['elbow']:+d}"
         line = (f"task.{k}: point ({point}) m from {how} -> joints {_angles(row['joints'])} rad"
                 f" (site {row['error']:.2g} m from the point")
         if "moved" in row:

@@ -1,20 +1,22 @@
-"""Any serial arm from its MJCF: :func:`read_robot` compiles the user's file and checks that it is
-a chain the tool can use, and :class:`Robot` is what it reads (the chain's plain description, the
-motors and their torque limits).
+"""Any serial arm from its MJCF, as the file comes: :func:`read_robot` makes the user's file the
+harness's torque-driven plant in memory (:func:`workcycle.sim.plant.torque_plant.torque_driven`:
+the file's actuators of any kind replaced by one motor per chain joint, the joints off the chain
+locked, the end effector placed), then checks that it is a chain the tool can use, and
+:class:`Robot` is what it reads (the chain's plain description with its joints' armature, damping
+and frictionloss, the motors and their torque limits).
 
-A usable robot is a serial chain of hinge joints from the world to the end-effector site
-(:func:`workcycle.sim.plant.chain_model.chain_joints`), each joint driven by exactly one plain torque
-motor, and nothing else that exerts a force the analytic model does not have:
-- every actuator is a ``<motor>`` (or the same ``<general>``) on a chain joint: a joint
+A usable robot is a serial chain of hinge joints from the world to the end effector
+(:func:`workcycle.sim.plant.chain_model.chain_joints`), each joint driven by its motor, and nothing
+else that exerts a force the analytic model does not have:
+- every motor (the harness's, after torque_driven) is a ``<motor>`` on a chain joint: a joint
   transmission, no activation dynamics, a fixed gain of 1, no bias, no delay, no damping or
   armature of its own; its torque is gear·control;
 - every motor has a symmetric torque limit, the smallest of |gear|·ctrlrange, |gear|·forcerange
-  (MuJoCo clamps the actuator's force, gain·control, before the gear multiplies it) and the
-  joint's actuatorfrcrange (which clamps the joint torque), whichever are set (at least one);
-- the chain's joints have no damping, armature, dry friction or stiffness in the file (a
-  scenario's plant sets the first three, :func:`workcycle.sim.plant.chain_plant.build_chain_model`), and
-  the model has no tendons, equality constraints, flexes, engine plugins or fluid forces, and
-  does not disable actuation or the clamping of controls.
+  and the joint's actuatorfrcrange, whichever are set (at least one);
+- the chain's joints may have armature, damping and frictionloss (the analytic model has them:
+  :class:`workcycle.optimizer.arm.chain.Chain`), but no stiffness or damping polynomial, and the
+  model has no tendons, equality constraints, flexes, engine plugins or fluid forces, and does
+  not disable actuation or the clamping of controls.
 Joint limits and contacts are allowed: the analytic model ignores them, the replay has them.
 Each refusal is one :class:`~workcycle.optimizer.base.errors.InputError` whose field names the file
 and the element (``robot.mjcf: actuator 'elbow'``). The file may use ``<include>``, ``<default>``
@@ -36,8 +38,42 @@ from workcycle.optimizer.base.files import mjcf_files
 from workcycle.optimizer.base.values import frozen, one_line
 from workcycle.optimizer.config.schema import in_range
 from workcycle.sim.plant.chain_model import chain_from_model, chain_joints
+from workcycle.sim.plant.torque_plant import torque_driven
 
-__all__ = ["Robot", "load_spec", "read_robot", "robot_from_model", "same_robot"]
+__all__ = ["Request", "Robot", "driven_model", "driven_robot", "load_spec", "read_robot", "robot_from_model",
+           "same_robot"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Request:
+    """How a robot file is made the harness's torque-driven plant
+    (:func:`workcycle.sim.plant.torque_plant.torque_driven`).
+
+    Attributes:
+      site: robot.site, the end effector: a site's or a body's name ("": the one site at the end).
+      offset: (3,) robot.offset, the end effector's offset in that site's or body's frame [m].
+      lock: robot.lock, (joint name, value) pairs [rad or m] of joints off the chain.
+      torque_limit: limits.torque per chain joint [N·m], used where the file gives a joint no
+        limit; None: not given.
+    """
+
+    site: str = ""
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    lock: tuple[tuple[str, float], ...] = ()
+    torque_limit: tuple[float, ...] | None = None
+
+    @classmethod
+    def of(cls, site: str = "", offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> Request:
+        """A request from a scenario's values: lock a mapping or pairs, torque_limit a scalar,
+        a sequence or None."""
+        return cls(site=site, offset=tuple(float(v) for v in offset),
+                   lock=tuple((str(k), float(v)) for k, v in dict(lock).items()),
+                   torque_limit=None if torque_limit is None else tuple(float(v) for v in np.atleast_1d(torque_limit)))
+
+    @property
+    def plain(self) -> bool:
+        """True when only the site is asked for (no offset, lock or torque limits)."""
+        return not any(self.offset) and not self.lock and self.torque_limit is None
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -52,7 +88,11 @@ class Robot:
       actuator_ids: (n,) the id of the motor driving each chain joint in the compiled model.
       gear: (n,) each motor's gear: the joint torque is gear·control [N·m per unit of control].
       mjcf: the file it was read from.
-      site: the end-effector site's name.
+      site: the end-effector site's name in the torque-driven model.
+      request: how it was read (:class:`Request`), to build its plant again.
+      end_effector: the file's site or body that is the end effector.
+      limit_source: (n,) where each torque limit came from, in words ("" where not known).
+      locked: joint name -> value [rad or m], the joints off the chain, locked.
     """
 
     chain: Chain
@@ -62,6 +102,10 @@ class Robot:
     gear: np.ndarray
     mjcf: Path
     site: str
+    request: Request = None
+    end_effector: str = ""
+    limit_source: tuple[str, ...] = ()
+    locked: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.chain, Chain):
@@ -96,26 +140,44 @@ def load_spec(path: str | Path, source: str = "robot.mjcf") -> mujoco.MjSpec:
         raise InputError(source, f"MuJoCo cannot compile it: {one_line(e)}") from None
 
 
-def read_robot(path: str | Path, site: str, *, source: str = "robot.mjcf") -> Robot:
-    """Compile a robot's MJCF and read the arm it describes (see the module docstring).
+def read_robot(path: str | Path, site: str | Request = "", *, source: str = "robot.mjcf") -> Robot:
+    """Read the arm a robot's MJCF describes, as the harness's torque-driven plant: the file as it
+    comes, made torque-driven in memory (:func:`workcycle.sim.plant.torque_plant.torque_driven`),
+    then the checks of the module docstring.
 
     Args:
       path: the MJCF file (it may include others).
-      site: the end-effector site's name.
+      site: how to read it (:class:`Request`), or just robot.site.
       source: how error messages name the file (the scenario field it came from).
     Raises:
       InputError: the file is missing or unusable, MuJoCo cannot compile it, or it is not a chain
         the tool can use; one line naming the element, e.g. field "robot.mjcf: joint 'elbow'",
         reason "must be a hinge, got SLIDE".
     """
-    if not isinstance(site, str):
-        raise InputError(f"{source}: site", f"expected a site's name, got {site!r}")
+    request = site if isinstance(site, Request) else Request(site=site)
+    if not isinstance(request.site, str):
+        raise InputError(f"{source}: site", f"expected a site's name, got {request.site!r}")
+    model, plant = driven_model(path, request, source)
+    return driven_robot(model, plant, path, request, source)
+
+
+def driven_robot(model: mujoco.MjModel, plant, path: str | Path, request: Request,
+                 source: str = "robot.mjcf") -> Robot:
+    """The robot of a compiled torque-driven model and its TorquePlant (:func:`driven_model`)."""
+    robot = robot_from_model(model, plant.site, mjcf=Path(path), source=source)
+    return dataclasses.replace(robot, request=request, end_effector=plant.end_effector,
+                               limit_source=plant.limit_source, locked=dict(plant.locked))
+
+
+def driven_model(path: str | Path, request: Request, source: str = "robot.mjcf"):
+    """The compiled torque-driven model of a robot file and its :class:`TorquePlant`."""
     spec = load_spec(path, source)
+    plant = torque_driven(spec, site=request.site, offset=request.offset, lock=dict(request.lock),
+                          torque_limit=request.torque_limit, source=source)
     try:
-        model = spec.compile()
-    except ValueError as e:
+        return plant.spec.compile(), plant
+    except ValueError as e:  # torque_driven compiled it already
         raise InputError(source, f"MuJoCo cannot compile it: {one_line(e)}") from None
-    return robot_from_model(model, site, mjcf=Path(path), source=source)
 
 
 def robot_from_model(model: mujoco.MjModel, site: str, *, mjcf: str | Path, source: str = "robot.mjcf") -> Robot:
@@ -144,11 +206,8 @@ def robot_from_model(model: mujoco.MjModel, site: str, *, mjcf: str | Path, sour
             raise err(f"joint #{j}", "needs a name (the outputs name each joint)")
         names.append(name)
         dof = int(model.jnt_dofadr[j])
-        plant = "the analytic model has none; a scenario's plant sets it"
-        for attr, value, why in (("damping", model.dof_damping[dof], plant),
-                                 ("damping polynomial", np.max(np.abs(model.dof_dampingpoly[dof])), plant),
-                                 ("armature", model.dof_armature[dof], plant),
-                                 ("frictionloss", model.dof_frictionloss[dof], plant),
+        for attr, value, why in (("damping polynomial", np.max(np.abs(model.dof_dampingpoly[dof])),
+                                  "the analytic model's damping is linear"),
                                  ("stiffness", model.jnt_stiffness[j], "the analytic model has no springs"),
                                  ("stiffness polynomial", np.max(np.abs(model.jnt_stiffnesspoly[j])),
                                   "the analytic model has no springs")):
@@ -271,7 +330,8 @@ def _not_plain(model: mujoco.MjModel, a: int) -> str:
 
 def same_robot(a: Robot, b: Robot) -> bool:
     """Whether two robots read are the same (every field, to the bit)."""
-    arrays = ("pos", "quat", "axis", "anchor", "mass", "com", "inertia", "gravity", "site")
+    arrays = ("pos", "quat", "axis", "anchor", "mass", "com", "inertia", "gravity", "site", "armature", "damping",
+              "frictionloss")
     return (a.joint_names == b.joint_names and a.site == b.site and a.chain.payload == b.chain.payload
             and all(np.array_equal(getattr(a.chain, k), getattr(b.chain, k)) for k in arrays)
             and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("torque_limit", "actuator_ids", "gear")))

@@ -128,8 +128,8 @@ def chain_from_model(model: mujoco.MjModel, site: str, *, source: str = "robot.m
       source: how error messages name the model's file.
     Returns:
       A Chain with payload 0 (the caller adds the payload: ``chain.replace(payload=...)``); its
-      joints in order from the base (:func:`chain_joints`), its gravity ``model.opt.gravity``
-      (zero if disabled).
+      joints in order from the base (:func:`chain_joints`), with their armature, damping and
+      frictionloss; its gravity ``model.opt.gravity`` (zero if disabled).
     Raises:
       InputError: the model is not a serial chain of hinges ending at the site
         (:func:`chain_joints`), or a body of the chain has gravity compensation; the field names
@@ -211,8 +211,10 @@ def chain_from_model(model: mujoco.MjModel, site: str, *, source: str = "robot.m
     gravity = np.array(model.opt.gravity, dtype=float)
     if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY:
         gravity = np.zeros(3)
+    dofs = [int(model.jnt_dofadr[j]) for j in joints]
     try:
         return Chain(pos=pos, quat=quat, axis=axis, anchor=anchor, mass=mass, com=com, inertia=inert,
-                     gravity=gravity, payload=0.0, site=site_pos)
+                     gravity=gravity, payload=0.0, site=site_pos, armature=model.dof_armature[dofs],
+                     damping=model.dof_damping[dofs], frictionloss=model.dof_frictionloss[dofs])
     except InputError as e:
         raise err(f"site {site!r}", f"the chain read from the model is not valid: {e.field}: {e.reason}") from None

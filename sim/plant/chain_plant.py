@@ -24,7 +24,7 @@ import numpy as np
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
-from workcycle.sim.plant.chain_mjcf import Robot, load_spec, robot_from_model, same_robot
+from workcycle.sim.plant.chain_mjcf import Request, Robot, driven_model, driven_robot, same_robot
 
 __all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature"]
 
@@ -73,9 +73,11 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
       payload: point mass at the end-effector site [kg].
       timestep: simulation time step [s].
       integrator: "rk4" (default, see sim/validate/replay.py), "euler", "implicit" or "implicitfast".
-      damping: scalar or (n,) viscous joint damping [N·m·s/rad] (plant perturbation).
-      frictionloss: scalar or (n,) dry joint friction [N·m] (plant perturbation).
-      armature: scalar or (n,) rotor inertia reflected to each joint [kg·m²] (plant perturbation).
+      damping: scalar or (n,) viscous joint damping [N·m·s/rad] (plant perturbation), added to
+        the file's.
+      frictionloss: scalar or (n,) dry joint friction [N·m] (plant perturbation), added to the file's.
+      armature: scalar or (n,) rotor inertia reflected to each joint [kg·m²] (plant perturbation),
+        added to the file's.
     Raises:
       InputError: bad arguments, the robot's file has changed since it was read, or MuJoCo refuses
         the model; one line.
@@ -95,7 +97,8 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
     signature = mjcf_signature(robot.mjcf)
     # repr keeps every float exactly (and -0.0 apart from 0.0), so equal keys give equal models.
     key = repr((payload, timestep, integrator, effects))
-    model, read = _compiled(str(robot.mjcf), robot.site, signature, key, payload, timestep, integrator, effects)
+    model, read = _compiled(str(robot.mjcf), robot.request or Request(site=robot.site), signature, key, payload,
+                            timestep, integrator, effects)
     if not same_robot(read, robot):
         raise InputError("robot.mjcf", f"{str(robot.mjcf)!r} no longer describes the robot read from it "
                          "(the file has changed): read it again")
@@ -103,25 +106,23 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
 
 
 @functools.lru_cache(maxsize=_MODEL_CACHE)
-def _compiled(mjcf: str, site: str, signature: tuple, key: str, payload: float, timestep: float,
+def _compiled(mjcf: str, request: Request, signature: tuple, key: str, payload: float, timestep: float,
               integrator: str, effects: tuple) -> tuple[mujoco.MjModel, Robot]:
     """The model of build_chain_model's checked arguments (signature: the files' content, the
     cache key only; key: the settings' exact repr) and the robot its file describes. Never mutate
     the model returned: build_chain_model hands out copies."""
-    spec = load_spec(mjcf)
-    try:
-        base = spec.copy().compile()
-    except ValueError as e:
-        raise InputError("robot.mjcf", f"MuJoCo cannot compile it: {one_line(e)}") from None
-    robot = robot_from_model(base, site, mjcf=Path(mjcf))
+    base, driven = driven_model(mjcf, request)
+    robot = driven_robot(base, driven, mjcf, request)
+    spec = driven.spec
+    site = robot.site
     damping, frictionloss, armature = effects
     spec.option.timestep = timestep
     spec.option.integrator = INTEGRATORS[integrator]
-    for i, name in enumerate(robot.joint_names):
+    for i, name in enumerate(robot.joint_names):  # the file's effects, plus the perturbation's
         j = spec.joint(name)
-        j.damping = [damping[i], 0.0, 0.0]  # linear coefficient, then the polynomial terms
-        j.frictionloss = frictionloss[i]
-        j.armature = armature[i]
+        j.damping = [robot.chain.damping[i] + damping[i], 0.0, 0.0]  # linear coefficient, then the polynomial terms
+        j.frictionloss = robot.chain.frictionloss[i] + frictionloss[i]
+        j.armature = robot.chain.armature[i] + armature[i]
     # The payload: a body welded to the site's body at the site's pose (as compiled: in the
     # body's frame, whatever frames the file used), its mass at its origin.
     sid = base.site(site).id

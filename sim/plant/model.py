@@ -23,7 +23,7 @@ from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
-from workcycle.sim.plant.chain_mjcf import read_robot
+from workcycle.sim.plant.chain_mjcf import Request, read_robot
 from workcycle.sim.plant.chain_plant import INTEGRATORS, build_chain_model
 from workcycle.sim.plant.mjcf import (
     ACTUATORS,
@@ -50,7 +50,12 @@ class Plant:
       frictionloss: (n,) dry joint friction [N·m].
       armature: (n,) rotor inertia reflected to each joint [kg·m²].
       mjcf: the MJCF to start from; None is assets/arm.xml (a chain needs its file).
-      site: the end-effector site of a chain's MJCF ("" for the 3R arm's, ``ee``).
+      site: the end effector of a chain's MJCF, a site or a body ("" for the 3R arm's, ``ee``).
+      offset: (3,) a chain's end-effector offset in that site's or body's frame [m].
+      lock: a chain's (joint name, value) pairs of joints off the chain [rad or m].
+      limits: a chain's torque limits [N·m] where its file gives none (None: not given).
+      The damping, frictionloss and armature of a chain's file are its own (in the arm); those
+      here are added to them.
     """
 
     arm: Arm
@@ -59,6 +64,22 @@ class Plant:
     armature: tuple[float, ...] = 0.0
     mjcf: Path | None = None
     site: str = ""
+    offset: tuple[float, ...] = (0.0, 0.0, 0.0)
+    lock: tuple[tuple[str, float], ...] = ()
+    limits: tuple[float, ...] | None = None
+
+    @classmethod
+    def of(cls, scenario, **effects) -> Plant:
+        """The plant of a scenario (:class:`workcycle.optimizer.scenario.loader.Scenario`), with
+        the extra joint effects given (damping, frictionloss, armature)."""
+        pr = scenario.problem
+        return cls(pr.arm, mjcf=scenario.mjcf, site=scenario.site, offset=scenario.offset, lock=scenario.lock,
+                   limits=tuple(float(v) for v in pr.torque_limit) if isinstance(pr.arm, Chain) else None,
+                   **effects)
+
+    def robot(self):
+        """A chain's robot, read from its file (:func:`workcycle.sim.plant.chain_mjcf.read_robot`)."""
+        return read_robot(self.mjcf, Request.of(self.site, self.offset, self.lock, self.limits))
 
     def __post_init__(self) -> None:
         for name in ("damping", "frictionloss", "armature"):
@@ -70,7 +91,7 @@ class Plant:
     @property
     def site_name(self) -> str:
         """The name of the end-effector site in the built model."""
-        return self.site if isinstance(self.arm, Chain) else EE_SITE
+        return self.robot().site if isinstance(self.arm, Chain) else EE_SITE
 
     @property
     def nominal(self) -> bool:
@@ -86,7 +107,7 @@ class Plant:
         """The MuJoCo model of this plant (see :func:`build_model`; a chain's torque limits are
         its motors', which torque_limit must equal)."""
         if isinstance(self.arm, Chain):
-            robot = read_robot(self.mjcf, self.site)
+            robot = read_robot(self.mjcf, Request.of(self.site, self.offset, self.lock, torque_limit))
             if not np.array_equal(np.asarray(torque_limit, dtype=float), robot.torque_limit):
                 raise InputError("torque_limit", f"{fmt_numbers(torque_limit)} differs from the motors' "
                                  f"{fmt_numbers(robot.torque_limit)}")
@@ -100,7 +121,7 @@ class Plant:
         """(n,) the actuator of each joint, in joint order, and (n,) its gear: joint j's torque
         is gear[j]·ctrl[actuator[j]] [N·m]."""
         if isinstance(self.arm, Chain):
-            robot = read_robot(self.mjcf, self.site)
+            robot = self.robot()
             return np.asarray(robot.actuator_ids, dtype=int), np.asarray(robot.gear, dtype=float)
         return np.arange(3), np.ones(3)
 

@@ -14,7 +14,7 @@ import numpy as np
 from workcycle.optimizer.arm.backend import Arm
 from workcycle.optimizer.arm.chain import Chain
 from workcycle.optimizer.base.errors import InputError
-from workcycle.sim.plant.chain_mjcf import read_robot
+from workcycle.sim.plant.chain_mjcf import Request, driven_model, read_robot
 from workcycle.sim.plant.ik import solve_point
 from workcycle.sim.plant.mjcf import EE_SITE, arm_from_mjcf, compile_file, paper_layout
 from workcycle.sim.plant.model import build_model
@@ -39,24 +39,31 @@ def only_site(model: mujoco.MjModel, source: str = "robot.mjcf") -> str:
 class SimulatorReader:
     """Reads arms from MJCF files and solves Cartesian task points, with MuJoCo."""
 
-    def read(self, mjcf: Path, site: str) -> tuple[Arm, np.ndarray, str]:
-        """The arm of an MJCF file, its motors' torque limits (n,) [N·m] and its site's name.
+    def read(self, mjcf: Path, site: str, *, offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None
+             ) -> tuple[Arm, np.ndarray, str]:
+        """The arm of an MJCF file, its torque limits (n,) [N·m] and its end effector's name.
 
         A file of the paper's layout (:func:`workcycle.sim.plant.mjcf.paper_layout`), given without a
-        site or with its own (``ee``), is the 3R arm in closed form; any other file is a chain.
+        site or with its own (``ee``) and no offset or lock, is the 3R arm in closed form; any
+        other file is read as it comes, made torque-driven in memory
+        (:func:`workcycle.sim.plant.chain_mjcf.read_robot`). The name returned is the site or body
+        of the file that is the end effector (the one chosen where site is "").
         """
-        model = compile_file(mjcf)
-        if site in ("", EE_SITE) and paper_layout(model):
-            arm, limits = arm_from_mjcf(mjcf)
-            return arm, limits, ""
-        robot = read_robot(mjcf, site or only_site(model))
-        return robot.chain, robot.torque_limit, robot.site
+        request = Request.of(site, offset, lock, torque_limit)
+        if site in ("", EE_SITE) and not any(request.offset) and not request.lock:
+            model = compile_file(mjcf)
+            if paper_layout(model):
+                arm, limits = arm_from_mjcf(mjcf)
+                return arm, limits, ""
+        robot = read_robot(mjcf, request)
+        return robot.chain, robot.torque_limit, robot.end_effector
 
     def solve_point(self, arm: Arm, mjcf: Path | None, site: str, point: np.ndarray, near: np.ndarray,
-                    field: str) -> np.ndarray:
+                    field: str, *, offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> np.ndarray:
         """(n,) joint angles [rad] that put the end effector at point (3,) [m], from near (n,)."""
         if isinstance(arm, Chain):
-            model = compile_file(mjcf)
+            model, plant = driven_model(mjcf, Request.of(site, offset, lock, torque_limit))
+            site = plant.site
         else:
             model, site = build_model(arm, mjcf=mjcf), EE_SITE
         return solve_point(model, site, point, near, field=field)

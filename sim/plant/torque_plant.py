@@ -17,8 +17,8 @@ What it does, in order:
 4. **Joints off the chain** (fingers) are locked at ``lock[name]``, else at the file's ``home``
    keyframe, else at the middle of their range (else their reference position): the joint is
    removed and its body fixed at that pose, so it rides on the chain as rigid mass. Equalities
-   and tendons among locked joints go with them; keyframes and sensors are dropped (their sizes
-   change; sensors exert no force).
+   and tendons among locked joints go with them; keyframes keep their names and the chain joints'
+   angles (e.g. ``near = "home"``), and sensors are dropped (they exert no force).
 5. **The drives**: every actuator is removed, and one motor per chain joint added (gear 1, its
    control range the torque limit). A joint's limit is the smallest of its actuators'
    forceranges (times |gear|), a plain motor's ctrlrange (times |gear|) and the joint's
@@ -61,6 +61,8 @@ class TorquePlant:
       torque_limit: (n,) each chain joint's torque limit [N·m].
       limit_source: (n,) where each limit came from, in words.
       locked: joint name -> the value it is locked at [rad or m], for the joints off the chain.
+      end_effector: the file's site or body that is the end effector (robot.site, or the one
+        chosen where it is "").
     """
 
     spec: mujoco.MjSpec
@@ -69,6 +71,7 @@ class TorquePlant:
     torque_limit: np.ndarray
     limit_source: tuple[str, ...]
     locked: dict
+    end_effector: str = ""
 
 
 def _name(model, obj, i: int, kind: str) -> str:
@@ -165,6 +168,8 @@ def _limit(model: mujoco.MjModel, j: int, source: str) -> tuple[float | None, st
         if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT or model.actuator_trnid[a, 0] != j:
             continue
         g = abs(float(model.actuator_gear[a, 0]))
+        if g == 0.0:  # drives nothing
+            continue
         aname = model.actuator(a).name or f"#{a}"
         if model.actuator_forcelimited[a]:
             lo, hi = (float(v) for v in model.actuator_forcerange[a])
@@ -193,7 +198,8 @@ def _check_joint_values(model: mujoco.MjModel, joints, source: str) -> None:
         if model.body_mass[b] > 0:  # a massless frame body is allowed
             in_range(f"{where} mass", model.body_mass[b], "robot", "masses")
             for v in model.body_inertia[b]:
-                in_range(f"{where} inertia", v, "robot", "inertia")
+                if v != 0.0:  # 0: a point mass (MuJoCo refuses one that moves alone)
+                    in_range(f"{where} inertia", v, "robot", "inertia")
     for j in joints:
         dof = int(model.jnt_dofadr[j])
         where = f"{source}: joint {model.joint(j).name!r}"
@@ -225,6 +231,9 @@ def torque_driven(spec: mujoco.MjSpec, *, site: str = "", offset=(0.0, 0.0, 0.0)
         model = spec.copy().compile()
     except ValueError as e:
         raise InputError(source, f"MuJoCo cannot compile it: {one_line(e)}") from None
+    if model.njnt == 0:
+        raise InputError(source, "has no joints: it is not an arm (a chain of hinges from the world to the end "
+                         "effector)")
     _refuse_what_cannot_be_driven(model, err)
     kind, ee = _end_effector(model, site, err, source)
     offset = np.asarray(offset, dtype=float)
@@ -234,6 +243,15 @@ def torque_driven(spec: mujoco.MjSpec, *, site: str = "", offset=(0.0, 0.0, 0.0)
     while b != 0:
         path.append(b)
         b = int(model.body_parentid[b])
+    for b in path:
+        for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+            if not model.joint(j).name:
+                raise err(f"joint #{j}", "needs a name (the outputs name each joint)")
+        if model.body_jntnum[b] > 1:
+            names = ", ".join(repr(model.joint(j).name or f"#{j}")
+                              for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]))
+            raise err(_name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body"), f"must have exactly one hinge joint on the "
+                      f"chain to the end effector, has {names}")
     chain = [j for b in reversed(path)
              for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])]
     for j in chain:
@@ -253,7 +271,13 @@ def torque_driven(spec: mujoco.MjSpec, *, site: str = "", offset=(0.0, 0.0, 0.0)
     _couplings(model, spec, set(off), err)
 
     limits, sources = [], []
-    given = None if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, dtype=float), (len(chain),))
+    given = None
+    if torque_limit is not None:
+        given = np.asarray(torque_limit, dtype=float).reshape(-1)
+        if given.size not in (1, len(chain)):
+            raise InputError("limits.torque", f"expected a scalar or {len(chain)} values, one per joint of the "
+                             f"chain, got {given.size}")
+        given = np.broadcast_to(given, (len(chain),))
     for i, j in enumerate(chain):
         value, where = _limit(model, j, source)
         if value is None:
@@ -275,8 +299,13 @@ def torque_driven(spec: mujoco.MjSpec, *, site: str = "", offset=(0.0, 0.0, 0.0)
         spec.delete(a)
     for s in list(spec.sensors):
         spec.delete(s)
+    # Keyframes keep their name and the chain joints' angles (their other sizes change).
+    keys = [(model.key(k).name, [float(model.key(k).qpos[model.jnt_qposadr[j]]) for j in sorted(chain)])
+            for k in range(model.nkey)]
     for k in list(spec.keys):
         spec.delete(k)
+    for name, qpos in keys:
+        spec.add_key(name=name, qpos=qpos)
     names = [model.joint(j).name for j in chain]
     for name, limit in zip(names, limits, strict=True):
         m = spec.add_actuator(name=MOTOR_PREFIX + name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -286,7 +315,8 @@ def torque_driven(spec: mujoco.MjSpec, *, site: str = "", offset=(0.0, 0.0, 0.0)
         m.ctrlrange = [-limit, limit]
     _verify_poses(spec, model, q_lock, chain, source)
     return TorquePlant(spec=spec, site=ee_site, joints=tuple(names), torque_limit=np.array(limits),
-                       limit_source=tuple(sources), locked=locked)
+                       limit_source=tuple(sources), locked=locked,
+                       end_effector=model.site(ee).name if kind == "site" else model.body(ee).name)
 
 
 def _couplings(model: mujoco.MjModel, spec: mujoco.MjSpec, off: set, err) -> None:

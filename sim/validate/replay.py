@@ -264,7 +264,7 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
     t, end_index, q_plan, qd_plan, qdd_plan, t_ff, tau_ff = (
         p.time, p.end_index, p.q, p.qd, p.qdd, p.ff_time, p.tau_ff)
     if plant is None:
-        plant = Plant(pr.arm, mjcf=scenario.mjcf, site=scenario.site)
+        plant = Plant.of(scenario)
     limit = np.array(pr.torque_limit, dtype=float)
     dt = vs.timestep
 

@@ -78,7 +78,7 @@ def check_task(scenario: Scenario, plant: Plant | None = None) -> None:
     """
     pr = scenario.problem
     if plant is None:
-        plant = Plant(pr.arm, mjcf=scenario.mjcf, site=scenario.site)
+        plant = Plant.of(scenario)
     model = plant.build(pr.torque_limit, scenario.validation.timestep)
     a, b = np.asarray(pr.q_start, dtype=float), np.asarray(pr.q_end, dtype=float)
     _check_ranges(model, "task.start", a)
