@@ -22,10 +22,11 @@
 
   <default>
     <default class="ur5e">
-      <!-- Zero damping, armature and friction: the torque drives' own. The menagerie's damping and
-           armature belong to its position servos (assets/ur5e.md); a scenario may set them.
-           Range ±2π rad, the published range of every joint but the elbow. -->
-      <joint type="hinge" damping="0" armature="0" frictionloss="0"
+      <!-- Armature 0.1 kg·m² on every joint, no damping or friction: the current menagerie file's
+           (shared/robots/ur5e.md). The armature is most of a wrist joint's inertia, so the analytic
+           model carries it (assets/ur5e.md). Range ±2π rad, the published range of every joint
+           but the elbow. -->
+      <joint type="hinge" damping="0" armature="0.1" frictionloss="0"
              range="-6.283185307179586 6.283185307179586"/>
       <!-- Geoms carry no mass: every body has an explicit <inertial>. -->
       <geom type="capsule" density="0"/>
@@ -62,9 +63,9 @@
        at the wrists), capsules for the two tubes. Their only roles are drawing and contact
        detection. -->
   <worldbody>
-    <!-- base: fixed to the world, turned 90° about z (quat 1 0 0 1, normalised by MuJoCo);
-         m = 4.0 kg, COM at the origin. -->
-    <body name="base" quat="1 0 0 1" childclass="ur5e">
+    <!-- base: fixed to the world, turned 180° about z (quat 0 0 0 -1, the menagerie's since its
+         2024-12-19 change); m = 4.0 kg, COM at the origin. -->
+    <body name="base" quat="0 0 0 -1" childclass="ur5e">
       <inertial pos="0 0 0" mass="4.0" diaginertia="0.00443333156 0.00443333156 0.0072"/>
       <geom name="base_visual" class="visual" type="cylinder" pos="0 0 0.0375" size="0.075 0.0375"
             material="ur5e_base"/>

@@ -275,11 +275,15 @@ def test_ur5e_matches_mujoco():
     chain = chain_from_model(model, "ee")
     assert chain.n == 6
     q, qd, qdd = _states(np.random.default_rng(8), 1000, chain.n)
-    # UR5e's model may have armature or damping, which the chain leaves out; compare without
-    for j in range(model.njnt):
-        model.dof_armature[j] = model.dof_damping[j] = model.dof_frictionloss[j] = 0.0
+    # the chain carries the file's armature (0.1 kg·m² on every joint), as MuJoCo's inverse and mass matrix do
+    assert chain.armature.tolist() == [0.1] * 6
     _assert_torques(ch.inverse_dynamics(q, qd, qdd, chain), _mj_inverse(model, q, qd, qdd))
     assert np.abs(ch.mass_matrix(q, chain) - _mj_mass(model, q)).max() <= MASS_TOL
+    # and without it on both sides
+    for j in range(model.njnt):
+        model.dof_armature[j] = 0.0
+    _assert_torques(ch.inverse_dynamics(q, qd, qdd, chain.rigid()), _mj_inverse(model, q, qd, qdd))
+    assert np.abs(ch.mass_matrix(q, chain.rigid()) - _mj_mass(model, q)).max() <= MASS_TOL
 
 
 # -- the passes' sine and cosine ---------------------------------------------------------

@@ -223,7 +223,7 @@ def test_joints_that_do_not_move(ur5e):
 def test_cache_entries_follow_the_sources_they_inline():
     """As closed_form's: every entry point holds the digest of the files it inlines in its closure."""
     digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes()
-                                     for m in (profile, skeleton, chain_rnea, chain_kernel))).hexdigest()
+                                     for m in (profile, skeleton, chain_rnea, chain, chain_kernel))).hexdigest()
     assert chain_kernel.SOURCES_DIGEST == digest
     entry_points = chain_kernel.ENTRY_POINTS
     assert chain_kernel.evaluate_swarm in entry_points and chain_kernel.cycle_end in entry_points

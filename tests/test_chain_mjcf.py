@@ -341,7 +341,7 @@ def test_plant_effects_timestep_and_integrator():
     assert model.opt.timestep == 0.002 and model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert nominal.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     np.testing.assert_array_equal(model.dof_damping, damping)
-    np.testing.assert_array_equal(model.dof_armature, armature)
+    np.testing.assert_array_equal(model.dof_armature, robot.chain.armature + armature)  # added to the file's 0.1
     np.testing.assert_array_equal(model.dof_frictionloss, np.full(6, 0.3))  # a scalar for every joint
     # in qfrc: damping·q̇ and armature·q̈ (dry friction acts through the constraints, off here)
     q, qd, qdd = _states(22, 200, 6)

@@ -1,4 +1,4 @@
-"""The project's own Menagerie-style test arm (tests/data/menagerie_style/arm6.xml): it is what
+"""The project's own Menagerie-style test arm (assets/arm6.xml): it is what
 it claims to be, a real arm's file as users have them, and it simulates cleanly as it is."""
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ import mujoco
 import numpy as np
 import pytest
 
-DATA = Path(__file__).resolve().parent / "data" / "menagerie_style"
+DATA = Path(__file__).resolve().parents[1] / "assets"
 
 
 @pytest.fixture(scope="module")
 def model():
-    return mujoco.MjModel.from_xml_path(str(DATA / "scene.xml"))
+    return mujoco.MjModel.from_xml_path(str(DATA / "arm6_scene.xml"))
 
 
 def test_it_has_what_a_menagerie_arm_has(model):

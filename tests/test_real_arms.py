@@ -80,3 +80,29 @@ def test_the_file_carries_its_armature_and_a_keyframe_starts_a_point(tmp_path):
     assert sc.problem.arm.armature.tolist() == [0.1] * 6  # the file's, on every joint
     from workcycle.optimizer.arm.backend import end_effector
     assert np.linalg.norm(end_effector(sc.problem.q_end, sc.problem.arm) - [0.3, 0.4, 0.5]) < 1e-9
+
+
+@pytest.mark.slow
+def test_an_arm_optimised_without_its_armature_fails_its_own_plant():
+    """The shipped UR5e carries the current menagerie file's armature (0.1 kg·m² on every joint).
+    Its cycle, optimised with it, passes its plant. A model that leaves the armature out (as one
+    that zeroes it in the file would) optimises another cycle, derives its gains from lighter
+    joints and feeds forward torques without armature·q̈: replayed on the real file's plant, that
+    cycle fails."""
+    import dataclasses
+
+    from workcycle.optimizer.scenario.gains import derive_gains
+    from workcycle.optimizer.scenario.loader import ASSETS, load
+    from workcycle.optimizer.search.optimize import optimize
+    from workcycle.sim.validate.checks import validate
+
+    sc = load(ASSETS / "ur5e.toml", reader=READER)
+    assert sc.problem.arm.armature.tolist() == [0.1] * 6
+    pr = dataclasses.replace(sc.problem, arm=sc.problem.arm.rigid())
+    kp, kd = derive_gains(pr.arm, pr.q_start, pr.q_end, sc.validation.timestep)
+    without = dataclasses.replace(sc, problem=pr, validation=dataclasses.replace(sc.validation, kp=tuple(kp),
+                                                                                kd=tuple(kd)))
+    assert validate(sc, optimize(sc.problem, np.random.default_rng(1), max_evaluations=4000).x).passed
+    report = validate(without, optimize(pr, np.random.default_rng(1), max_evaluations=4000).x)  # the file's plant
+    assert not report.passed
+    assert "tracking" in {c.check.label for c in report.checks if not c.passed}

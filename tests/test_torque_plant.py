@@ -14,7 +14,7 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.sim.plant.chain_mjcf import load_spec
 from workcycle.sim.plant.torque_plant import EE_SITE, torque_driven
 
-DATA = Path(__file__).resolve().parent / "data" / "menagerie_style"
+DATA = Path(__file__).resolve().parents[1] / "assets"
 #: MuJoCo Menagerie's arms, unchanged: ../shared/menagerie from the repository's root (in CI), or
 #: from a folder above it (a git worktree of it).
 _ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +24,7 @@ MENAGERIE = next((p / "shared" / "menagerie" for p in _ROOT.parents if (p / "sha
 _ROUNDOFF = 1e-10
 
 ARMS = {  # name: (file, robot.site, limits.torque)
-    "arm6": (DATA / "scene.xml", "flange", None),
+    "arm6": (DATA / "arm6_scene.xml", "flange", None),
     "ur5e": (MENAGERIE / "universal_robots_ur5e/ur5e.xml", "", None),
     "panda": (MENAGERIE / "franka_emika_panda/panda.xml", "hand", None),
     "iiwa14": (MENAGERIE / "kuka_iiwa_14/iiwa14.xml", "", [320, 320, 176, 176, 110, 40, 40]),
@@ -83,7 +83,7 @@ def test_the_chain_has_the_files_dynamics_with_the_rest_locked(name):
 
 
 def test_what_the_project_arm_gets():
-    tp = torque_driven(load_spec(DATA / "scene.xml"), site="flange", offset=(0.0, 0.0, 0.1))
+    tp = torque_driven(load_spec(DATA / "arm6_scene.xml"), site="flange", offset=(0.0, 0.0, 0.1))
     assert tp.joints == ("yaw", "shoulder", "elbow", "wrist_roll", "wrist_pitch", "flange_roll")
     assert tp.torque_limit.tolist() == [150, 150, 100, 28, 28, 12]
     assert tp.limit_source[2] == "actuator 'elbow' forcerange"
@@ -97,18 +97,18 @@ def test_what_the_project_arm_gets():
 
 
 def test_lock_values_are_given_or_refused():
-    tp = torque_driven(load_spec(DATA / "scene.xml"), site="flange", lock={"left_finger": 0.03})
+    tp = torque_driven(load_spec(DATA / "arm6_scene.xml"), site="flange", lock={"left_finger": 0.03})
     assert tp.locked == {"left_finger": 0.03, "right_finger": 0.02}
     with pytest.raises(InputError) as e:
-        torque_driven(load_spec(DATA / "scene.xml"), site="flange", lock={"left_finger": 0.3})
+        torque_driven(load_spec(DATA / "arm6_scene.xml"), site="flange", lock={"left_finger": 0.3})
     assert str(e.value) == "robot.lock.left_finger: must lie in the joint's range [0, 0.04], got 0.3"
     with pytest.raises(InputError) as e:
-        torque_driven(load_spec(DATA / "scene.xml"), site="flange", lock={"elbow": 0.3})
+        torque_driven(load_spec(DATA / "arm6_scene.xml"), site="flange", lock={"elbow": 0.3})
     assert str(e.value).startswith("robot.lock.elbow: is not a joint off the chain")
 
 
 def _refusal(edit, **kwargs) -> str:
-    spec = load_spec(DATA / "scene.xml")
+    spec = load_spec(DATA / "arm6_scene.xml")
     edit(spec)
     with pytest.raises(InputError) as e:
         torque_driven(spec, **{"site": "flange", **kwargs})
@@ -143,7 +143,7 @@ def test_refusals_say_what_to_do():
 
 
 def test_limits_torque_fills_in_where_the_file_has_none():
-    spec = load_spec(DATA / "scene.xml")
+    spec = load_spec(DATA / "arm6_scene.xml")
     for a in spec.actuators:
         a.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
     tp = torque_driven(spec, site="flange", torque_limit=[100, 100, 80, 20, 20, 10])

@@ -122,7 +122,9 @@ def test_the_kernels_robust_peak_is_the_worst_case_along_the_plan(ur5e_robust):
     lo, hi = pr.bounds()
     x = lo + (hi - lo) * np.random.default_rng(3).random((3, pr.dim))
     ev = pr.evaluate(x, refine="all")
-    nominal = load(ASSETS / "ur5e.toml", reader=READER).problem.evaluate(x, refine="all")
+    text = (ASSETS / "ur5e_robust.toml").read_text(encoding="utf-8")
+    nominal = loads(text[:text.index("[uncertainty]")], source=ASSETS / "ur5e_robust.toml",
+                    reader=READER).problem.evaluate(x, refine="all")  # the box's centre alone
     for i in range(len(x)):
         t = np.arange(0.0, float(pr.timing(x[i:i + 1]).cycle_time[0]), 1e-3)
         q, qd, qdd = pr.trajectory(x[i], t)

@@ -17,7 +17,7 @@ SCENE_XML = ASSETS / "ur5e_scene.xml"
 # shared/robots/ur5e.md, "Kinematic tree": body, parent, pos [m], quat (w x y z, as published,
 # not normalised), joint, joint axis in the body frame.
 TREE = (
-    ("base", "world", (0, 0, 0), (1, 0, 0, 1), None, None),
+    ("base", "world", (0, 0, 0), (0, 0, 0, -1), None, None),
     ("shoulder_link", "base", (0, 0, 0.163), (1, 0, 0, 0), "shoulder_pan_joint", (0, 0, 1)),
     ("upper_arm_link", "shoulder_link", (0, 0.138, 0), (1, 0, 1, 0), "shoulder_lift_joint", (0, 1, 0)),
     ("forearm_link", "upper_arm_link", (0, -0.131, 0.425), (1, 0, 0, 0), "elbow_joint", (0, 1, 0)),
@@ -25,6 +25,8 @@ TREE = (
     ("wrist_2_link", "wrist_1_link", (0, 0.127, 0), (1, 0, 0, 0), "wrist_2_joint", (0, 0, 1)),
     ("wrist_3_link", "wrist_2_link", (0, 0, 0.1), (1, 0, 0, 0), "wrist_3_joint", (0, 1, 0)),
 )
+# "the current menagerie file ... gives every joint armature 0.1 kg·m² and no damping" [kg·m²].
+ARMATURE = 0.1
 # Tool flange, on wrist_3_link [m].
 FLANGE = (0, 0.1, 0)
 # "Inertials": body -> mass [kg], COM [m], diaginertia [kg·m²], inertial quat.
@@ -152,7 +154,8 @@ def test_six_hinges_each_driven_by_one_torque_motor_at_the_published_limit(scene
         assert joint.type[0] == mujoco.mjtJoint.mjJNT_HINGE
         assert scene.jnt_limited[j] and tuple(joint.range) == (-half_range, half_range)
         dof = joint.dofadr[0]
-        assert scene.dof_damping[dof] == scene.dof_armature[dof] == scene.dof_frictionloss[dof] == 0
+        assert scene.dof_damping[dof] == scene.dof_frictionloss[dof] == 0
+        assert scene.dof_armature[dof] == ARMATURE
         a = scene.actuator(name.removesuffix("_joint"))
         assert a.trntype[0] == mujoco.mjtTrn.mjTRN_JOINT and a.trnid[0] == j
         assert a.dyntype[0] == mujoco.mjtDyn.mjDYN_NONE and a.biastype[0] == mujoco.mjtBias.mjBIAS_NONE
@@ -203,8 +206,9 @@ def test_tree_and_flange_equal_the_table(scene):
 def test_ee_site_is_where_the_table_puts_the_flange(scene):
     d = mujoco.MjData(scene)
     mujoco.mj_kinematics(scene, d)
-    # At q = 0 the arm is stretched out: the flange 0.817 m out along +y, 0.234 m back along -x.
-    np.testing.assert_allclose(_flange(np.zeros(6)), [-0.234, 0.817, 0.063], atol=_ROUNDOFF, rtol=0)
+    # At q = 0 the arm is stretched out: the flange 0.817 m out along -x, 0.234 m along -y (the
+    # base turned 180° about z).
+    np.testing.assert_allclose(_flange(np.zeros(6)), [-0.817, -0.234, 0.063], atol=_ROUNDOFF, rtol=0)
     np.testing.assert_allclose(d.site("ee").xpos, _flange(np.zeros(6)), atol=_ROUNDOFF, rtol=0)
     rng = np.random.default_rng(5)
     for q in [np.array(HOME), *rng.uniform(-np.pi, np.pi, size=(50, 6))]:

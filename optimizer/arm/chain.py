@@ -27,7 +27,9 @@ from workcycle.optimizer.base.values import frozen
 
 __all__ = [
     "JOINT_EFFECTS",
+    "REST_SPEED",
     "Chain",
+    "coulomb_sign",
     "effect_arrays",
     "frame_origins",
     "gravity_torque",
@@ -50,6 +52,11 @@ SYMMETRY_TOL = 1e-12
 
 #: The joint effects of a chain, the fields that are each (n,) and >= 0.
 JOINT_EFFECTS = ("armature", "damping", "frictionloss")
+
+#: A joint slower than this is at rest for its Coulomb friction [rad/s]: the round-off of a
+#: displacement solved to ~1e-16 rad makes a joint that does not move "move" at ~1e-18 rad/s,
+#: which must not switch its whole friction on.
+REST_SPEED = 1e-9
 
 
 def quat_to_matrix(quat) -> np.ndarray:
@@ -87,8 +94,8 @@ class Chain:
         ``armature``).
       damping: (n,) viscous damping of each joint [N·m·s/rad]: damping·q̇.
       frictionloss: (n,) Coulomb friction of each joint [N·m]: frictionloss·sign(q̇) in motion;
-        at rest the static friction takes any value within ±frictionloss, so a torque bound
-        adds the whole of it there (:func:`static_friction`).
+        at rest (|q̇| <= REST_SPEED) the static friction takes any value within ±frictionloss, so
+        a torque bound adds the whole of it there (:func:`static_friction`).
     """
 
     pos: np.ndarray
@@ -268,15 +275,22 @@ def inverse_dynamics(q, qd, qdd, chain: Chain) -> np.ndarray:
     if q.shape[0]:
         chain_rnea.inverse_batch(q, qd, qdd, rot, offset, moment, inertia, mass, g, out)
     if chain.has_effects:  # the order of the compiled kernel's sums (workcycle.optimizer.kernels.chain)
-        out = out + chain.armature * qdd + chain.damping * qd + chain.frictionloss * np.sign(qd)
+        out = out + chain.armature * qdd + chain.damping * qd + chain.frictionloss * coulomb_sign(qd)
     return out.reshape(batch + (chain.n,))
+
+
+def coulomb_sign(qd) -> np.ndarray:
+    """sign(q̇) of the Coulomb friction: ±1 in motion, 0 at rest (|q̇| <= REST_SPEED); qd (..., n)
+    joint velocities [rad/s]."""
+    qd = np.asarray(qd, dtype=float)
+    return np.where(qd > REST_SPEED, 1.0, np.where(qd < -REST_SPEED, -1.0, 0.0))
 
 
 def static_friction(qd, chain: Chain) -> np.ndarray:
     """(..., n) what a torque bound adds at rest [N·m]: the whole static friction frictionloss_j
-    where q̇_j = 0, else 0 (qd: (..., n) joint velocities [rad/s])."""
+    where |q̇_j| <= REST_SPEED, else 0 (qd: (..., n) joint velocities [rad/s])."""
     qd = np.asarray(qd, dtype=float)
-    return np.where(qd == 0.0, chain.frictionloss, 0.0)
+    return np.where(np.abs(qd) <= REST_SPEED, chain.frictionloss, 0.0)
 
 
 def effect_arrays(chain: Chain) -> np.ndarray:

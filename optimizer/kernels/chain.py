@@ -15,9 +15,10 @@ moment, inertia, mass, gravity), then a box's rows (workcycle.optimizer.arm.unce
 effects' half-widths b/2, f_c/2, a/2 ((3, 0): none), and effects (3, n), the chain's own joint
 effects, damping, frictionloss and armature (:func:`workcycle.optimizer.arm.chain.effect_arrays`;
 (3, 0): none). The torque is the passes' plus armature·q̈ + damping·q̇ + frictionloss·sign(q̇),
-summed in that order as :func:`workcycle.optimizer.arm.chain.inverse_dynamics` does; at rest a
-peak adds the whole static friction. With a box, the peaks are those of the worst case over it,
-by the rows' extra passes; the cost is always the nominal plant's. The arguments'
+summed in that order as :func:`workcycle.optimizer.arm.chain.inverse_dynamics` does; at rest
+(|q̇| <= REST_SPEED) the sign is 0 and a peak adds the whole static friction. With a box, the
+peaks are those of the worst case over it, by the rows' extra passes; the cost is always the
+nominal plant's. The arguments'
 writable or read-only flags are part of numba's signature: each combination compiles once
 (~15 s, then cached). Problem passes a read-only q_start and models.
 """
@@ -27,15 +28,18 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from workcycle.optimizer.arm import chain as arm_chain
 from workcycle.optimizer.arm import chain_rnea
+from workcycle.optimizer.arm.chain import REST_SPEED
 from workcycle.optimizer.arm.chain_rnea import BLOCK, QD, QDD, Q, rnea_block, row, scratch, torque_row
 from workcycle.optimizer.kernels import skeleton
 from workcycle.optimizer.kernels.skeleton import FASTMATH, fill_joint, joint_at, worst
 
 __all__ = ["ENTRY_POINTS", "SOURCES_DIGEST", "cycle_end", "evaluate_swarm"]
 
-#: sha256 of the files the kernel inlines or calls (the skeleton's, the passes, this one).
-SOURCES_DIGEST = skeleton.digest(chain_rnea.__file__, __file__)
+#: sha256 of the files the kernel inlines or calls (the skeleton's, the passes, the chain's
+#: REST_SPEED, this one).
+SOURCES_DIGEST = skeleton.digest(chain_rnea.__file__, arm_chain.__file__, __file__)
 
 
 @numba.njit(inline="always", cache=True, fastmath=FASTMATH)
@@ -51,7 +55,7 @@ def _add_effects(tau, qd, qdd, effects, j):
     b, f, a = effects[0, j], effects[1, j], effects[2, j]
     for k in range(tau.shape[0]):
         v = qd[k]
-        sgn = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+        sgn = 1.0 if v > REST_SPEED else (-1.0 if v < -REST_SPEED else 0.0)
         tau[k] = tau[k] + a * qdd[k] + b * v + f * sgn
 
 
@@ -63,7 +67,7 @@ def _bound(tau0, spread, qd, qdd, terms, effects, j):
         out = worst(tau0, spread, qd, qdd, terms[0, j], terms[1, j], terms[2, j])
     else:
         out = abs(tau0) + spread
-    if effects.shape[1] > 0 and qd == 0.0:
+    if effects.shape[1] > 0 and abs(qd) <= REST_SPEED:
         out += effects[1, j]
     return out
 

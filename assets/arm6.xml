@@ -1,4 +1,4 @@
-<!-- A 6-joint test arm in the form MuJoCo Menagerie's arms take (tests/test_menagerie_style.py),
+<!-- A 6-joint test arm in the form MuJoCo Menagerie's arms take (tests/test_menagerie_style.py; assets/arm6.toml runs it),
      written for this project from these facts, not copied from any robot file:
      - every body has an explicit <inertial>; collision and visual geoms live in <default> classes;
      - the drives are servos: position servos (<general> with an affine bias, and <position>),
@@ -7,7 +7,7 @@
      - a two-finger gripper: two slide joints coupled by an equality, one position servo;
      - no site anywhere: the end effector is a body (the flange) with an offset;
      - a "home" keyframe.
-     The robot stays apart from the scene (scene.xml includes it, with the floor). -->
+     The robot stays apart from the scene (arm6_scene.xml includes it, with the floor). -->
 <mujoco model="arm6">
   <compiler angle="radian" autolimits="true"/>
   <option integrator="implicitfast"/>
