@@ -106,7 +106,7 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     "motion": {
         "model": Field("models", "scurve", doc="motion model, one for all joints or one per joint: "
-                       + ", ".join(MODELS), choices=MODELS),
+                       + ", ".join(MODELS) + "; or spline, for every joint", choices=MODELS + ("spline",)),
         "t_accel": Field("joints", 0.05, "s", "jerk time t_a per joint (S-curve)", lo=0, lo_open=True, hi=10.0),
         "t_const": Field("joints", 0.1, "s", "constant-acceleration time t_z per joint (S-curve; "
                          "the acceleration time of a trapezoid)", lo=0, hi=10.0),
@@ -116,8 +116,12 @@ FIELDS: dict[str, dict[str, Field]] = {
                              hi=10.0),
         "t_accel_max": Field("joints", 0.5, "s", "largest free t_a", lo=0, lo_open=True, hi=10.0),
         "t_const_max": Field("joints", 1.0, "s", "largest free t_z", lo=0, lo_open=True, hi=10.0),
-        "max_jerk": Field("joints", math.inf, "rad/s³", "jerk limit of a free shape (inf: none)",
+        "max_jerk": Field("joints", math.inf, "rad/s³", "jerk limit of a free shape or a spline (inf: none)",
                           lo=0, lo_open=True, hi=1e12, allow_inf=True),
+        "knots": Field("int", 16, doc="free control points per joint of a spline (x has n·knots + 1 "
+                       "entries: the control points, then the duration T)", lo=0, hi=64),
+        "margin": Field("float", 0.0, "rad", "how far a spline may go beyond each joint's A–B box",
+                        lo=0, hi=math.pi),
     },
     "limits": {
         "velocity": Field("joints", 1.15, "rad/s", "v_max per joint", lo=0, lo_open=True, hi=1e3),

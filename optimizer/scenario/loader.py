@@ -33,6 +33,7 @@ from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.scenario.cell import RobotReader, fit_fields, read_arm, resolve_point
 from workcycle.optimizer.scenario.gains import derive_gains
 from workcycle.optimizer.scenario.placement import ORIGIN, is_origin, point_in_base
+from workcycle.optimizer.scenario.spline_fields import is_spline, spline_fields, spline_problem
 
 __all__ = [
     "ASSETS",
@@ -99,13 +100,12 @@ class Scenario:
 
     Attributes:
       name, description, seed: from the file.
-      problem: the optimisation problem (arm, points, motion, limits, weights, dt).
-      search: PSO settings.  validation: replay settings and thresholds.
+      problem: the optimisation problem (a SplineProblem for the spline).  search: its settings.
+      validation: replay settings and thresholds.
       uncertainty: how a box of plants (problem.uncertainty) is replayed and judged.
       mjcf: the MJCF file the arm was read from, or None.
       site: the end-effector site of a chain's MJCF ("" for the 3R arm).
-      source: the file read, or None for text.
-      resolved: the complete table of every field's value, as a TOML-ready dict.
+      source: the file read, or None for text.  resolved: every field's value, TOML-ready.
       points: "start" and "end" -> the task point as the file gave it (its TOML table: joints;
         point and near; or point, reach and elbow); resolved["task"] holds the joints solved.
       base: robot.base, (x, y, z, yaw) [m, rad]: where the arm stands in the world
@@ -115,7 +115,7 @@ class Scenario:
     name: str
     description: str
     seed: int
-    problem: Problem
+    problem: Problem  # or, for the spline, a SplineProblem (the same interface)
     search: SearchSettings
     validation: ValidationSettings
     uncertainty: UncertaintySettings
@@ -220,6 +220,8 @@ def _uncertainty(t: dict, arm: Arm) -> Uncertainty:
 def _problem(t: dict, arm: Arm, q_a: np.ndarray, q_b: np.ndarray) -> Problem:
     """The optimisation problem, checked to leave every moving joint time to arrive."""
     lim, mot, obj = t["limits"], t["motion"], t["objective"]
+    if is_spline(mot["model"]):
+        return spline_problem(t, arm, q_a, q_b, _uncertainty(t, arm))
     problem = Problem(
         arm=arm, q_start=q_a, q_end=q_b, t_accel=mot["t_accel"], t_const=mot["t_const"],
         v_max=lim["velocity"], torque_limit=lim["torque"], cycle_cap=lim["cycle_time"],
@@ -240,7 +242,7 @@ def _problem(t: dict, arm: Arm, q_a: np.ndarray, q_b: np.ndarray) -> Problem:
 
 def _resolved(t: dict, q_a: np.ndarray, q_b: np.ndarray, arm: Arm, mjcf: Path | None) -> dict:
     """The complete table of every field's value, top-level keys first, as TOML writes it."""
-    resolved = {s: dict(v) for s, v in t.items() if s}
+    resolved = spline_fields({s: dict(v) for s, v in t.items() if s})
     resolved.update(t[""])
     resolved["task"] = {"start": {"joints": [float(a) for a in q_a]},
                         "end": {"joints": [float(a) for a in q_b]}}

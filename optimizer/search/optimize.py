@@ -16,6 +16,7 @@ from workcycle.optimizer.config.schema import defaults
 from workcycle.optimizer.config.settings import SearchSettings
 from workcycle.optimizer.motion.profile import velocity_for_duration
 from workcycle.optimizer.problem.objective import Problem
+from workcycle.optimizer.problem.spline_problem import SplineProblem
 from workcycle.optimizer.search.paper_swarm import PaperSettings, paper_pso
 from workcycle.optimizer.search.restart_search import (
     FREE_SHAPE_PARTICLES,
@@ -23,6 +24,7 @@ from workcycle.optimizer.search.restart_search import (
     DefaultSettings,
     default_pso,
 )
+from workcycle.optimizer.search.spline_search import spline_search
 from workcycle.optimizer.search.swarm import PSOResult
 
 __all__ = [
@@ -155,6 +157,9 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
     over = {k: v for k, v in given.items() if v is not None}
     search = SearchSettings(**defaults("search")) if search is None else search
     try:
+        if isinstance(problem, SplineProblem):  # its own search: the swarm, then the gradient polish
+            return spline_search(problem, rng, over.pop("max_evaluations", search.max_evaluations),
+                                 callback, init, over)
         if algorithm == "paper":
             return _paper_search(problem, rng, search, over, callback, init)
         return _default_search(problem, rng, search, over, callback, init)
