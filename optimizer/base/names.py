@@ -2,12 +2,14 @@
 
 For an arm of n joints, x = (v1..vn [rad/s], t1..tn [s]) for a fixed profile shape; with a free
 shape it also holds each joint's jerk time and constant-acceleration time, (ta1..tan, tz1..tzn)
-[s]. So x has 2n entries, or 4n with a free shape.
+[s]. So x has 2n entries, or 4n with a free shape. The spline's x (workcycle.optimizer.motion.spline)
+is its control points q<joint>_k<knot> [rad] and its duration T [s].
 """
 
 from __future__ import annotations
 
-__all__ = ["NEGLIGIBLE", "constraint_names", "constraint_unit", "entry_text", "joint_count", "x_form", "x_names"]
+__all__ = ["NEGLIGIBLE", "constraint_names", "constraint_unit", "entry_text", "entry_unit", "is_profile", "joint_count",
+           "spline_constraint_names", "x_form", "x_names"]
 
 
 def x_names(n: int, shape_free: bool = False) -> tuple[str, ...]:
@@ -46,9 +48,34 @@ _FORMS = (("v{} >= 0", "rad/s"), ("v{} <= v_max", "rad/s"), ("t{} >= 0", "s"), (
           ("t_z{} >= 0", "s"), ("t_z{} <= t_z,max", "s"), ("jerk{} <= j_max", "rad/s³"))
 
 
+#: The spline's constraints per joint, then on its duration (spline_constraint_names).
+_SPLINE_FORMS = (("|M{}| <= M_max", "N·m"), ("|v{}| <= v_max", "rad/s"), ("q{} within box", "rad"),
+                 ("jerk{} <= j_max", "rad/s³"))
+_SPLINE_DURATION = ("T >= T_min", "T <= t_cap")
+
+
+def spline_constraint_names(n: int) -> tuple[str, ...]:
+    """Names of the spline's constraints σ_k(x) <= 0, in the order of its Evaluation.sigma: per
+    joint the torque, velocity, box and jerk limits, then the duration's bounds."""
+    return tuple(f.format(j) for f, _ in _SPLINE_FORMS for j in range(1, n + 1)) + _SPLINE_DURATION
+
+
+def is_profile(names) -> bool:
+    """Whether x's names are a velocity profile's (v1.., t1.., …), not the spline's control points."""
+    return bool(names) and names[0].startswith("v")
+
+
+def entry_unit(name: str) -> str:
+    """The unit of an entry of x, by its name: rad/s for a velocity, rad for a control point, else s."""
+    return "rad/s" if name.startswith("v") else ("rad" if name.startswith("q") else "s")
+
+
 def constraint_unit(name: str) -> str:
-    """The unit of a constraint's value σ_k, by its name (:func:`constraint_names`)."""
-    for form, unit in _FORMS:
+    """The unit of a constraint's value σ_k, by its name (:func:`constraint_names`,
+    :func:`spline_constraint_names`)."""
+    if name in _SPLINE_DURATION:
+        return "s"
+    for form, unit in _FORMS + _SPLINE_FORMS:
         head, tail = form.split("{}")
         if name.startswith(head) and name.endswith(tail) and name[len(head):len(name) - len(tail)].isdigit():
             return unit

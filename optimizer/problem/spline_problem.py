@@ -29,25 +29,19 @@ from workcycle.optimizer.arm import backend
 from workcycle.optimizer.arm.backend import Arm
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.names import spline_constraint_names
 from workcycle.optimizer.base.values import per_joint
 from workcycle.optimizer.motion import spline
 from workcycle.optimizer.motion.profile import Timing
 from workcycle.optimizer.problem.objective import REFINE_MARGIN, TORQUE_ROUNDOFF, Evaluation
 
-__all__ = ["SplineProblem", "spline_constraint_names"]
+__all__ = ["SplineProblem"]
 
 # Golden-section iterations: shrink a 2·dt bracket by 0.618⁶⁰ ≈ 3e-13 (the kernel's).
 _GOLDEN_ITERS = 60
 _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
 # Shortest duration evaluated [s]: a T below T_min is penalised anyway, this keeps it defined.
 _T_FLOOR = 1e-3
-
-
-def spline_constraint_names(n: int) -> tuple[str, ...]:
-    """Names of the spline's constraints σ_k(x) <= 0, in the order of Evaluation.sigma: per
-    joint the torque, velocity, box and jerk limits, then the duration's bounds."""
-    forms = ("|M{}| <= M_max", "|v{}| <= v_max", "q{} within box", "jerk{} <= j_max")
-    return tuple(f.format(j) for f in forms for j in range(1, n + 1)) + ("T >= T_min", "T <= t_cap")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from workcycle.optimizer.base.names import constraint_unit, entry_text, x_form
+from workcycle.optimizer.base.names import constraint_unit, entry_text, is_profile
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.pareto import STOP_AFTER_INFEASIBLE
 
@@ -94,12 +94,13 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
 def format_optimization(sc: Scenario, rep: dict) -> str:
     """The summary printed by `workcycle optimize`."""
     x = rep["x"]
-    form = x_form(sc.problem.n, sc.problem.shape_free)
+    form = ",".join(sc.problem.x_names)
+    units = "rad/s" if is_profile(sc.problem.x_names) else "rad"
     lines = [
         f"scenario {sc.name}, algorithm {rep['algorithm']}, seed {rep['seed']}: "
         f"{rep['evaluations']} evaluations in {rep['elapsed_s']:.2f} s ({rep['stop_reason']})",
         *task_lines(rep.get("task", {})),
-        "x = " + ",".join(entry_text(a) for a in x) + f"   ({form} [rad/s, s])",
+        "x = " + ",".join(entry_text(a) for a in x) + f"   ({form} [{units}, s])",
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
         "peak |M| / limit [N·m]: " + "   ".join(
             f"M{i + 1} {p:.4f} / {lim:g}"
@@ -150,8 +151,9 @@ def format_run(sc: Scenario, r) -> str:
         lines.append(f"  candidate {c.index}: f {c.f:9.2f}  t_k {c.cycle_time:.3f} s  {verdict}")
     if r.chosen is not None:
         c = r.chosen
-        form = x_form(sc.problem.n, sc.problem.shape_free)
-        lines.append("chosen x = " + ",".join(entry_text(a) for a in c.x) + f"   ({form} [rad/s, s])")
+        form = ",".join(sc.problem.x_names)
+        units = "rad/s" if is_profile(sc.problem.x_names) else "rad"
+        lines.append("chosen x = " + ",".join(entry_text(a) for a in c.x) + f"   ({form} [{units}, s])")
         lines.append(f"chosen f = {c.f:.2f}, t_k = {c.cycle_time:.3f} s")
     if d["paper"]:
         p = d["paper"]

@@ -377,7 +377,8 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
     path = Path(path)
     n, shape_free = scenario.problem.n, scenario.problem.shape_free
     _check_replay(replay, n)
-    cands = check_candidates(candidates, n)
+    names = scenario.problem.x_names
+    cands = check_candidates(candidates, n, names)
     history = list(history)
     if not path.parent.is_dir():
         raise FileNotFoundError(f"recording: no such folder {str(path.parent)!r}")
@@ -390,8 +391,8 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         _log_torques(rec, t, time, replay)
         _log_tracking(rec, t, time, replay)
         _log_world(rec, time, scenario, replay)
-        log_search(rec, history, n, shape_free)
-        log_candidates(rec, cands, replay, n, shape_free)
+        log_search(rec, history, n, shape_free, names)
+        log_candidates(rec, cands, replay, n, shape_free, names)
         if robust is not None:
             log_robustness(rec, scenario, replay, robust)
         rec.log("summary", rr.TextDocument(summary_markdown(scenario, replay, history, cands),

@@ -57,7 +57,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from workcycle.optimizer.base.names import x_names
+from workcycle.optimizer.base.names import entry_unit, is_profile, x_names
 from workcycle.optimizer.search.swarm import IterLog
 from workcycle.sim.recording.chart import Trace, chart_view, log_chart
 from workcycle.sim.recording.helpers import log_series
@@ -94,11 +94,13 @@ def search_tabs() -> list:
     return [search, candidates]
 
 
-def check_candidates(candidates, n: int) -> list[dict]:
+def check_candidates(candidates, n: int, names: tuple[str, ...] | None = None) -> list[dict]:
     """The candidates as dicts with ``x`` as an array, checked for an arm of n joints.
 
+    names: x's entries (the spline's, whose x has n·K + 1); None: an x of 2n or 4n.
+
     Raises:
-      ValueError: a candidate lacks a key, or its x has neither 2n nor 4n entries.
+      ValueError: a candidate lacks a key, or its x has neither 2n nor 4n entries (nor len(names)).
     """
     out = []
     for k, c in enumerate(candidates):
@@ -106,13 +108,16 @@ def check_candidates(candidates, n: int) -> list[dict]:
         if missing:
             raise ValueError(f"candidates[{k}]: missing key {missing[0]!r}")
         x = np.asarray(c["x"], dtype=float)
-        if x.shape not in ((2 * n,), (4 * n,)):
+        if names is not None and not is_profile(names):
+            if x.shape != (len(names),):
+                raise ValueError(f"candidates[{k}].x: expected {len(names)} numbers, got shape {x.shape}")
+        elif x.shape not in ((2 * n,), (4 * n,)):
             raise ValueError(f"candidates[{k}].x: expected {2 * n} or {4 * n} numbers, got shape {x.shape}")
         out.append({**c, "x": x})
     return out
 
 
-def _log_search_series(rec, history: list[IterLog], n: int, shape_free: bool) -> None:
+def _log_search_series(rec, history: list[IterLog], n: int, shape_free: bool, names=None) -> None:
     it = rr.TimeColumn("iteration", sequence=np.array([h.iteration for h in history], dtype=np.int64))
     cols = {
         "best_f": ("best f", [h.best_f for h in history], BLUE),
@@ -125,8 +130,8 @@ def _log_search_series(rec, history: list[IterLog], n: int, shape_free: bool) ->
     for key, (name, values, color) in cols.items():
         log_series(rec, f"search/{key}", [it], values, name, color, width=_WIDTH)
     bx = np.array([np.asarray(h.best_x, dtype=float) for h in history])
-    for m, key in enumerate(x_names(n, shape_free)):
-        unit = "rad/s" if key.startswith("v") else "s"
+    for m, key in enumerate(names or x_names(n, shape_free)):
+        unit = entry_unit(key)
         log_series(rec, f"search/best_x/{key}", [it], bx[:, m], f"{key} [{unit}]", joint_color(m % n), width=_WIDTH)
     phases = [h.phase for h in history]
     change = [k for k in range(len(history)) if k == 0 or phases[k] != phases[k - 1]]
@@ -140,7 +145,7 @@ def _where(mask, values) -> np.ndarray:
     return np.where(mask, values, np.nan)
 
 
-def _log_search_charts(rec, history: list[IterLog], n: int, shape_free: bool) -> None:
+def _log_search_charts(rec, history: list[IterLog], n: int, shape_free: bool, names=None) -> None:
     it = np.array([h.iteration for h in history], dtype=float)
     f = np.array([h.best_f for h in history], dtype=float)
     feas = np.array([bool(h.best_feasible) for h in history])
@@ -168,6 +173,14 @@ def _log_search_charts(rec, history: list[IterLog], n: int, shape_free: bool) ->
     log_chart(rec, "search/chart/spread", [Trace(it, spread, "spread", GREEN)], x_name="iteration",
               y_name="swarm spread [fraction of the box]", log_y=True)
     bx = np.array([np.asarray(h.best_x, dtype=float) for h in history])
+    if names is not None and not is_profile(names):  # the spline: its control points, then T
+        joint = [int(name[1:].split("_")[0]) - 1 for name in names[:-1]]
+        log_chart(rec, "search/chart/velocities", [Trace(it, bx[:, m], names[m], joint_color(joint[m]))
+                                                   for m in range(len(names) - 1)],
+                  x_name="iteration", y_name="best control points q_j,k [rad]")
+        log_chart(rec, "search/chart/times", [Trace(it, bx[:, -1], "T", joint_color(0))], x_name="iteration",
+                  y_name="best duration T [s]")
+        return
     names = x_names(n, shape_free)
     log_chart(rec, "search/chart/velocities", [Trace(it, bx[:, m], names[m], joint_color(m)) for m in range(n)],
               x_name="iteration", y_name="best v_i [rad/s]")
@@ -177,33 +190,36 @@ def _log_search_charts(rec, history: list[IterLog], n: int, shape_free: bool) ->
               y_name="best t_i" + (", t_a,i, t_z,i" if shape_free else "") + " [s]")
 
 
-def log_search(rec: rr.RecordingStream, history: Sequence[IterLog], n: int, shape_free: bool) -> None:
+def log_search(rec: rr.RecordingStream, history: Sequence[IterLog], n: int, shape_free: bool,
+               names: tuple[str, ...] | None = None) -> None:
     """Log the search's convergence: its scalars on ``iteration``, its charts and its summary.
 
     Args:
       history: the IterLog entries, in order (nothing but the summary is logged when empty).
       n: the number of joints; shape_free: x has 4n entries (t_a and t_z too).
+      names: x's entries (the problem's x_names); None: those of n and shape_free.
     """
     history = list(history)
     rec.log("search/summary", rr.TextDocument(search_markdown(history), media_type=rr.MediaType.MARKDOWN),
             static=True)
     if not history:
         return
-    _log_search_series(rec, history, n, shape_free)
-    _log_search_charts(rec, history, n, shape_free)
+    _log_search_series(rec, history, n, shape_free, names)
+    _log_search_charts(rec, history, n, shape_free, names)
 
 
-def log_candidates(rec: rr.RecordingStream, cands: list[dict], replay, n: int, shape_free: bool) -> None:
+def log_candidates(rec: rr.RecordingStream, cands: list[dict], replay, n: int, shape_free: bool,
+                   names: tuple[str, ...] | None = None) -> None:
     """Log the candidates: the table, the two charts and their scalars on ``candidate``.
 
     Args:
       cands: as :func:`check_candidates` returns them.
       replay: the replayed cycle's ``x`` (d,) [rad/s, s] (its row is starred), ``cycle_time`` [s];
         its f is the candidate's of the same x.
-      n: the number of joints; shape_free: x has 4n entries.
+      n: the number of joints; shape_free: x has 4n entries; names: x's entries (or None).
     """
     shown_x = np.asarray(replay.x, dtype=float)
-    table = candidates_markdown(cands, shown_x, n, shape_free)
+    table = candidates_markdown(cands, shown_x, n, shape_free, names)
     rec.log("candidates/table", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
     if not cands:
         return

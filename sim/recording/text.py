@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from workcycle.optimizer.base.names import entry_text, x_names
+from workcycle.optimizer.base.names import entry_text, is_profile, x_names
 
 __all__ = ["candidates_markdown", "search_markdown", "summary_markdown"]
 
@@ -26,7 +26,8 @@ def _joined(values, spec) -> str:
     return ", ".join(entry_text(v, spec) for v in values)
 
 
-def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_free: bool) -> str:
+def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_free: bool,
+                        names: tuple[str, ...] | None = None) -> str:
     """The candidates' table: one row per candidate with x by groups of n, f, t_k and the verdicts.
 
     Args:
@@ -38,6 +39,8 @@ def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_fr
     """
     if not cands:
         return "# Candidates\n\nNo candidates were replayed.\n"
+    if names is not None and not is_profile(names):  # the spline: a column per joint, then T
+        return _spline_candidates(cands, shown_x, n, names)
     names = np.reshape(x_names(n, shape_free), (-1, n))  # one row per group: v, t (, ta, tz)
     groups = [", ".join(g) + (" [rad/s]" if g[0].startswith("v") else " [s]") for g in names]
     lines = [
@@ -60,6 +63,24 @@ def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_fr
             f"| {_fmt(c['f'], '.2f')} | {_fmt(c['cycle_time'], '.4f')} "
             f"| {'feasible' if c['feasible'] else 'infeasible'} | {'passed' if c['passed'] else 'FAILED'} "
             f"| {reasons} |")
+    return "\n".join(lines) + "\n"
+
+
+def _spline_candidates(cands: list[dict], shown_x: np.ndarray, n: int, names: tuple[str, ...]) -> str:
+    """The candidates' table of a spline: each joint's control points in one column [rad], then T."""
+    k = (len(names) - 1) // n
+    lines = ["# Candidates", "", f"{len(cands)} candidate(s); {sum(bool(c['passed']) for c in cands)} passed "
+             "validation. ★ marks the cycle replayed in this recording.", "",
+             f"| # | {' | '.join(f'q{j}_k1..k{k} [rad]' for j in range(1, n + 1))} | T [s] | f | t_k [s] "
+             "| analytic | simulation | reasons |", "|---" * (n + 7) + "|"]
+    for c in cands:
+        x = c["x"]
+        star = " ★" if np.array_equal(x, shown_x) else ""
+        reasons = "; ".join(str(r) for r in c["reasons"]).replace("|", "\\|") or "–"
+        cells = [_joined(x[j * k:(j + 1) * k], ".4g") or "–" for j in range(n)] + [_fmt(x[-1], ".4f")]
+        lines.append(f"| {c['index']}{star} | {' | '.join(cells)} | {_fmt(c['f'], '.2f')} "
+                     f"| {_fmt(c['cycle_time'], '.4f')} | {'feasible' if c['feasible'] else 'infeasible'} "
+                     f"| {'passed' if c['passed'] else 'FAILED'} | {reasons} |")
     return "\n".join(lines) + "\n"
 
 

@@ -172,7 +172,7 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
     x = np.asarray(x, dtype=float)
     if x.shape != (pr.dim,) or not np.all(np.isfinite(x)):
         raise InputError("x", f"expected {pr.dim} finite numbers {', '.join(pr.x_names)}, got {x.tolist()}")
-    starts = x[pr.n:2 * pr.n]
+    starts = pr.timing(x[None, :]).t0[0]  # x's start times (a spline's joints all start at 0)
     if np.any(starts < 0):
         raise InputError("x", f"start times must be >= 0 (the replay starts at rest at A at t = 0), "
                          f"got {starts.tolist()}")
