@@ -153,6 +153,8 @@ def test_paper_file_is_the_schema_defaults():
                 for k, v in want.items()}
         if section == "motion":
             want["model"] = [want["model"]] * 3
+            # (the spline's own fields are left out of every other model's table, as robot.base)
+            want = {k: v for k, v in want.items() if k not in ("knots", "margin")}
         assert sc.resolved[section] == want, section
 
 
