@@ -32,8 +32,9 @@ from workcycle.optimizer.problem.objective import TORQUE_ROUNDOFF
 
 __all__ = ["PolishGrid", "polish"]
 
-#: A constraint enters SLSQP when its slack is below this fraction of its limit.
-_ACTIVE_BAND = 0.3
+#: A constraint enters SLSQP when its slack is below this fraction of its limit (0.3 gives the same
+#: optima with about twice the constraints, and SLSQP's time grows with them).
+_ACTIVE_BAND = 0.1
 #: The complex step [1]: far below round-off of any entry, exact for analytic functions.
 _STEP = 1e-30
 #: Rounds of "solve, add the constraints that came near" and of "tighten a limit and solve again".
