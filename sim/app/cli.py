@@ -220,8 +220,9 @@ def cmd_run(args) -> int:
 
 def cmd_pareto(args) -> int:
     sc, seed, out = _folder_job_args(args)
+    beside = None if args.beside is None else lazy("workcycle.sim.outputs.front_beside").read_beside(args.beside)
     r = pareto_job.run(sc, seed, out, points=args.points, plots=args.plots,
-                       progress=not args.json and sys.stderr.isatty(), say=_say)
+                       progress=not args.json and sys.stderr.isatty(), say=_say, beside=beside)
     print(dumps(r.document) if args.json else text.format_front(sc, r))
     return EXIT_OK if r.passed else EXIT_FAIL
 
@@ -304,6 +305,8 @@ def _add_pareto_command(sub) -> None:
     p.add_argument("--seed", type=_seed, help="seed of the searches (default: the scenario's)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs)")
     p.add_argument("--plots", action="store_true", help=f"also write front.png ({helptext.PLOTS_NEED})")
+    p.add_argument("--beside", metavar="FRONT_JSON", help="with --plots: also draw this earlier pareto run's "
+                   "front (its front.json or run folder) on the same axes")
     p.add_argument("--json", action="store_true", help="print front.json instead of the table")
     p.set_defaults(func=cmd_pareto)
 

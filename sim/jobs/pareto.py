@@ -41,6 +41,7 @@ from workcycle.optimizer.search.pareto import (
 )
 from workcycle.sim.jobs.warmup import warm_up
 from workcycle.sim.outputs.bundle import write_scenario
+from workcycle.sim.outputs.front_beside import write_front_plot_beside
 from workcycle.sim.outputs.jsonio import dumps
 from workcycle.sim.outputs.plots import require_matplotlib, write_front_plot
 from workcycle.sim.outputs.rundir import RunFolder, run_stem, versions
@@ -121,10 +122,12 @@ def validate_front(sc: Scenario, front: list[Found]) -> list[FrontPoint]:
 
 
 def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
-        progress: bool = False, say=None) -> ParetoResult:
+        progress: bool = False, say=None, beside=None) -> ParetoResult:
     """Sweep, validate every front point, write the run folder; see the module docstring.
 
     ``say`` is called with a line when the kernel compiles first (:func:`warm_up`), or None.
+    ``beside``: another run's front (:func:`workcycle.sim.outputs.front_beside.read_beside`) drawn
+    on the same axes of front.png, and named in front.json; or None.
 
     Raises:
       InputError: "points" below 2, or "out" unusable (nothing is written then).
@@ -159,7 +162,10 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
         t_plots = 0.0
         if plots:
             t0 = time.perf_counter()
-            write_front_plot(tmp / FILES["plot"], sc, front, rows, slopes(front), t_fast)
+            if beside is None:
+                write_front_plot(tmp / FILES["plot"], sc, front, rows, slopes(front), t_fast)
+            else:
+                write_front_plot_beside(tmp / FILES["plot"], sc, front, rows, slopes(front), t_fast, beside)
             t_plots = time.perf_counter() - t0
         passed = bool(front) and all(p.passed for p in front)
         doc = {
@@ -185,6 +191,7 @@ def run(sc: Scenario, seed: int, out, points: int = POINTS, plots: bool = False,
                           "recording": t_record, "plots": t_plots, "total": time.perf_counter() - t_start},
             "versions": versions(),
             "mjcf_files": mjcf_files,
+            **({} if beside is None else {"beside": beside.to_dict()}),
             "reasons": [f"front point {p.index}: {r}" for p in front for r in p.reasons]
             or ([] if front else ["no search found a feasible cycle"]),
         }
