@@ -17,7 +17,7 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import MAX_RESULT_BYTES, read_text
 from workcycle.sim.outputs.plots import front_figure, require_matplotlib
 
-__all__ = ["Beside", "read_beside", "write_front_plot_beside"]
+__all__ = ["Beside", "front_figure_beside", "read_beside", "write_front_plot_beside"]
 
 _FIELD = "--beside"
 _COLOR = "#ff7f0e"
@@ -72,6 +72,12 @@ def read_beside(path) -> Beside:
 def write_front_plot_beside(path, sc, front, rows, slopes, t_fast: float, beside: Beside) -> None:
     """front.png as :func:`workcycle.sim.outputs.plots.write_front_plot` draws it, with the front
     ``beside`` on the same axes (its own step curve, points and labels)."""
+    fig = front_figure_beside(sc, front, rows, slopes, t_fast, beside)
+    fig.savefig(path, dpi=fig.dpi)  # the figure is made at the figures' resolution
+
+
+def front_figure_beside(sc, front, rows, slopes, t_fast: float, beside: Beside):
+    """The matplotlib Figure :func:`write_front_plot_beside` writes (same arguments, no path)."""
     require_matplotlib()
     fig = front_figure(sc, front, rows, slopes, t_fast)
     top = fig.axes[0]
@@ -91,4 +97,4 @@ def write_front_plot_beside(path, sc, front, rows, slopes, t_fast: float, beside
         top.set_title(f"Cost-time fronts of {sc.name!r} ({len(front)} point(s), {sum(p.passed for p in front)} "
                       f"validated in MuJoCo) and {beside.scenario!r} ({len(beside.f)})", fontsize=10)
         top.legend(fontsize=8, loc="best", framealpha=0.85)
-    fig.savefig(path, dpi=fig.dpi)  # the figure is made at the figures' resolution
+    return fig
