@@ -174,3 +174,14 @@ def test_a_jerk_limit_is_a_constraint():
     jerk = np.abs(spline.spline_motion(t, c, 6.0, sp.knots, jerk=True)[3]).max(axis=0)
     np.testing.assert_allclose(ev.sigma[0, 9:12], jerk - 5.0, atol=1e-6)
     assert dataclasses.replace(sp, max_jerk=np.full(3, np.inf)).evaluate(x).sigma[0, 9:12].tolist() == [0.0] * 3
+
+
+def test_the_search_runs_the_swarm_then_the_polish():
+    from workcycle.optimizer.search.optimize import optimize
+
+    sc = loads('[motion]\nmodel = "spline"\nknots = 3\n[search]\nmax_evaluations = 100\n')
+    r = optimize(sc.problem, np.random.default_rng(1), search=sc.search)
+    assert r.x.shape == (10,) and r.feasible and r.history[-1].phase == "polish"
+    assert r.history[-1].best_f == r.f < min(h.best_f for h in r.history[:-1] if h.best_feasible)
+    ev = sc.problem.evaluate(r.x, refine="all")
+    assert ev.feasible[0] and ev.f[0] == r.f
