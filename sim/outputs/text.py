@@ -84,9 +84,11 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
         title(sc), *task_lines(r.get("task", {})),
         "joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i",
     ]
+    spline = not is_profile(sc.problem.x_names)  # x holds no velocities or starts: every joint starts at 0
     for i in range(n):
+        v, start = (f"{'–':>9}", f"{0.0:9.4f}") if spline else (f"{x[i]:9.4f}", f"{x[n + i]:9.4f}")
         lines.append(
-            f"  {i + 1}   {r['path'][i]:+7.4f}   {x[i]:9.4f}   {x[n + i]:9.4f}   {r['duration'][i]:10.4f}"
+            f"  {i + 1}   {r['path'][i]:+7.4f}   {v}   {start}   {r['duration'][i]:10.4f}"
             f"   {r['peak_torque'][i]:9.4f} / {r['torque_limit'][i]:<8.4g}   {r['P'][i]:10.3f}"
         )
     lines.append(f"f = {r['f']:.3f}   t_k = {r['cycle_time']:.4f} s")
