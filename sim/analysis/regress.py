@@ -42,9 +42,11 @@ import numpy as np
 
 from workcycle.optimizer.arm import backend as arms
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.names import is_profile
 from workcycle.optimizer.config.paper import PAPER_X
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.optimize import slack_map, synchronised_seeds
+from workcycle.optimizer.search.spline_search import spline_seeds
 from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE
 from workcycle.sim.plant.model import Plant
 from workcycle.sim.validate.replay import plan_times
@@ -65,8 +67,11 @@ _DISABLED = (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_L
 def default_x(scenario) -> np.ndarray:
     """The cycle regressed when none is named: the paper's x* where it fits the scenario (6
     numbers, a cycle that ends, settling included, within the replay's horizon), else the
-    shortest synchronised motion of the problem (every joint starts at 0, all end together)."""
+    shortest synchronised motion of the problem (every joint starts at 0, all end together); for
+    a spline, a straight-line motion from A to B."""
     pr = scenario.problem
+    if not is_profile(pr.x_names):  # a spline: its straight-line motion of the second duration seeded
+        return spline_seeds(pr)[1]
     if pr.dim == PAPER_X.size:
         tk = pr.timing(PAPER_X[None]).cycle_time[0]
         if tk + scenario.validation.settle_time <= pr.horizon:
