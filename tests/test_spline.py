@@ -98,7 +98,7 @@ def test_continuous_peaks_against_a_fine_grid():
     for i in range(3):
         t = np.arange(0.0, x[i, -1] + _FINE / 2, _FINE)
         q, qd, qdd = sp.trajectory(x[i], t)
-        tau = sp._torques(q, qd, qdd)[0]
+        tau = sp.torques(q, qd, qdd)[0]
         fine = np.abs(tau).max(axis=0)
         gap = np.abs(np.diff(tau, 2, axis=0)).max(axis=0) / 8.0
         assert np.all(ev.peak_torque[i] >= fine - 1e-12)
@@ -185,3 +185,15 @@ def test_the_search_runs_the_swarm_then_the_polish():
     assert r.history[-1].best_f == r.f < min(h.best_f for h in r.history[:-1] if h.best_feasible)
     ev = sc.problem.evaluate(r.x, refine="all")
     assert ev.feasible[0] and ev.f[0] == r.f
+
+
+def test_a_cycle_of_no_duration_is_not_replayable():
+    from workcycle.optimizer.base.errors import InputError
+    from workcycle.sim.validate.replay import plan_times
+
+    sc = load("spline")
+    x = np.concatenate([spline.straight_line(sc.problem.q_start, sc.problem.q_end, 16), [0.0]])
+    with pytest.raises(InputError, match=r"^x: the cycle must last longer than 0 s, got t_k = 0 s$"):
+        plan_times(sc, x)
+    t, end = plan_times(sc, np.concatenate([x[:-1], [5.0]]))
+    assert end == 5000 and t[end] == pytest.approx(5.0)

@@ -173,7 +173,7 @@ class SplineProblem:
         return (q[0], qd[0], qdd[0]) if x.ndim == 1 else (q, qd, qdd)
 
     # -- evaluation -------------------------------------------------------------------------------
-    def _torques(self, q, qd, qdd) -> tuple[np.ndarray, np.ndarray]:
+    def torques(self, q, qd, qdd) -> tuple[np.ndarray, np.ndarray]:
         """(nominal τ, the magnitude whose peaks count) at (..., n) states [N·m]."""
         tau = backend.inverse_dynamics(q, qd, qdd, self.arm)
         if self.uncertainty.empty:
@@ -196,7 +196,7 @@ class SplineProblem:
             return np.abs(deriv(1))[rows, j]
         if kind == 2:
             return np.abs(deriv(3))[rows, j]
-        return self._torques(deriv(0), deriv(1), deriv(2))[1][rows, j]
+        return self.torques(deriv(0), deriv(1), deriv(2))[1][rows, j]
 
     def _refine(self, mags, hs, ends, c, big_t, thresh, kind):
         """Continuous peaks (p, n) and their times from sampled magnitudes (one (m_p, n) array
@@ -264,7 +264,7 @@ class SplineProblem:
             h = end / m
             states = _grid(self.knots, m, end / big_t[ip], jerk)
             q, qd, qdd = (states[k] @ c[ip] / big_t[ip] ** k for k in range(3))
-            tau, mag = self._torques(q, qd, qdd)
+            tau, mag = self.torques(q, qd, qdd)
             cost[ip] = _simpson_weights(m) @ (tau * tau) * h
             mags.append(mag)
             vels.append(np.abs(qd))

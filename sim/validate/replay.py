@@ -179,6 +179,8 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
     tk = float(pr.timing(x[None, :]).cycle_time[0])
     if not math.isfinite(tk):
         raise InputError("x", "every joint that moves needs a positive velocity")
+    if tk <= 0.0:  # a spline's duration T (a profile's cycle always lasts)
+        raise InputError("x", f"the cycle must last longer than 0 s, got t_k = {tk:g} s")
     end = tk + scenario.validation.settle_time
     if end > pr.horizon:
         raise InputError("x", f"the cycle lasts {end:.4g} s, beyond the replay horizon of {pr.horizon:g} s "
