@@ -170,7 +170,7 @@ def test_motion_models_from_a_scenario():
     np.testing.assert_array_equal(sc.problem.models, [QUINTIC, SCURVE, CYCLOIDAL])
     with pytest.raises(ScenarioError) as e:
         loads('[motion]\nmodel = "bang-bang"\n')
-    assert str(e.value) == ("motion.model: must be one of scurve, trapezoid, cycloidal, quintic, "
+    assert str(e.value) == ("motion.model: must be one of scurve, trapezoid, cycloidal, quintic, spline, "
                             "got 'bang-bang'")
     with pytest.raises(ScenarioError) as e:
         loads('[motion]\nmodel = "trapezoid"\nt_const = 0\n')

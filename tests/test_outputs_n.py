@@ -61,7 +61,8 @@ Q_START = np.array([0.0, -1.2, 1.0, -0.5, 0.3, 0.0])
 Q_END = np.array([1.1, -0.7, 0.4, -1.2, 0.6, 0.8])
 X = np.concatenate([np.linspace(0.8, 1.3, N), np.linspace(0.0, 0.25, N)])  # (12,) [rad/s, s]
 SC = SimpleNamespace(name="six", description="A made-up 6-joint arm.", source=None,
-                     problem=SimpleNamespace(n=N, shape_free=False, q_start=Q_START, q_end=Q_END, arm=None))
+                     problem=SimpleNamespace(n=N, shape_free=False, q_start=Q_START, q_end=Q_END, arm=None,
+                                             x_names=x_names(N)))
 
 
 def _replay():
