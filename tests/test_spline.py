@@ -197,3 +197,18 @@ def test_a_cycle_of_no_duration_is_not_replayable():
         plan_times(sc, x)
     t, end = plan_times(sc, np.concatenate([x[:-1], [5.0]]))
     assert end == 5000 and t[end] == pytest.approx(5.0)
+
+
+def test_the_candidates_table_and_check_name_the_splines_entries():
+    from workcycle.sim.recording.search import check_candidates
+    from workcycle.sim.recording.text import candidates_markdown
+
+    names = spline.x_names(3, 2)
+    x = np.arange(7.0)
+    good = dict(index=0, x=x, f=1956.5, cycle_time=6.0, feasible=True, passed=True, reasons=[])
+    assert check_candidates([good], 3, names)[0]["x"].shape == (7,)
+    with pytest.raises(ValueError, match=r"candidates\[0\]\.x: expected 7 numbers, got shape \(6,\)"):
+        check_candidates([{**good, "x": x[:6]}], 3, names)
+    table = candidates_markdown([good], x, 3, False, names)
+    assert "| q1_k1..k2 [rad] | q2_k1..k2 [rad] | q3_k1..k2 [rad] | T [s] | f |" in table
+    assert "| 0 ★ | 0, 1 | 2, 3 | 4, 5 | 6.0000 | 1956.50 | 6.0000 | feasible | passed | – |" in table
