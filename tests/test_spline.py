@@ -212,3 +212,11 @@ def test_the_candidates_table_and_check_name_the_splines_entries():
     table = candidates_markdown([good], x, 3, False, names)
     assert "| q1_k1..k2 [rad] | q2_k1..k2 [rad] | q3_k1..k2 [rad] | T [s] | f |" in table
     assert "| 0 ★ | 0, 1 | 2, 3 | 4, 5 | 6.0000 | 1956.50 | 6.0000 | feasible | passed | – |" in table
+
+
+def test_the_papers_search_is_refused_for_a_spline():
+    from workcycle.optimizer.base.errors import InputError
+    from workcycle.optimizer.search.optimize import optimize
+
+    with pytest.raises(InputError, match=r"^algorithm: the paper's search moves velocity profiles"):
+        optimize(load("spline").problem, np.random.default_rng(1), "paper")

@@ -158,6 +158,8 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
     search = SearchSettings(**defaults("search")) if search is None else search
     try:
         if isinstance(problem, SplineProblem):  # its own search: the swarm, then the gradient polish
+            if algorithm == "paper":
+                raise InputError("algorithm", "the paper's search moves velocity profiles; a spline's is 'default'")
             return spline_search(problem, rng, over.pop("max_evaluations", search.max_evaluations),
                                  callback, init, over)
         if algorithm == "paper":
