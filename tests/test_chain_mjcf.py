@@ -392,3 +392,22 @@ def test_plant_payload_body_name_does_not_clash(tmp_path):
     path = _arm(tmp_path, in_link2=f'<body name="{PAYLOAD_BODY}"><geom size="0.01"/></body>')
     model = build_chain_model(read_robot(path, "ee"), payload=2.0, timestep=0.001)
     assert model.body(f"{PAYLOAD_BODY}_1").mass[0] == 2.0
+
+
+def test_a_links_mass_scale_scales_every_body_it_carries():
+    """A plant's link mass scales (a box's mass_scale, replayed) scale the mass and inertia of each
+    link's bodies in MuJoCo as the analytic chain's are scaled: mj_inverse agrees to round-off, on
+    the Menagerie-style arm whose hand and locked fingers ride on its last link."""
+    robot = read_robot(ASSETS / "arm6_scene.xml", Request(site="flange"))
+    scales = np.array([1.1, 0.9, 1.2, 0.8, 1.3, 0.7])
+    model = build_chain_model(robot, payload=1.0, timestep=0.001, mass_scale=scales)
+    chain = robot.chain.replace(payload=1.0, mass=robot.chain.mass * scales,
+                                inertia=robot.chain.inertia * scales[:, None, None])
+    q, qd, qdd = _states(23, 100, 6)
+    frictionless = chain.replace(frictionloss=np.zeros(6))  # dry friction acts through the constraints, off here
+    err = np.abs(ch.inverse_dynamics(q, qd, qdd, frictionless) - _mj_inverse(model, q, qd, qdd)).max()
+    assert err <= TAU_TOL
+    nominal = build_chain_model(robot, payload=1.0, timestep=0.001)
+    assert np.abs(_mj_inverse(nominal, q, qd, qdd) - _mj_inverse(model, q, qd, qdd)).max() > 0.1
+    with pytest.raises(InputError, match="mass_scale: must be > 0"):
+        build_chain_model(robot, payload=1.0, timestep=0.001, mass_scale=0.0)

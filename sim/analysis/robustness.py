@@ -107,14 +107,19 @@ def scenario_box(scenario: Scenario, ranges: PerturbationRanges | None = None) -
     return (ranges or PerturbationRanges()).box(scenario.problem.arm.payload, scenario.problem.n)
 
 
-def _scaled(arm, scales) -> object:
-    """A 3R arm whose links' masses and inertias are scaled (scales: (3,) factors)."""
-    if not np.any(np.asarray(scales) != 1.0):
-        return arm
-    if not isinstance(arm, ArmParams):
-        raise InputError("mass_scale", "a link's mass scale applies to the 3R arm only")
-    return arm.replace(masses=tuple(m * s for m, s in zip(arm.masses, scales, strict=True)),
-                       inertia=tuple(tuple(v * s for v in row) for row, s in zip(arm.inertia, scales, strict=True)))
+def _scaled(plant: Plant, payload: float, scales, **effects) -> Plant:
+    """The plant with the payload, its links' masses and inertias scaled (scales: (n,) factors)
+    and the joint effects given: a 3R arm's numbers, or a chain's and its file's bodies alike."""
+    arm = plant.arm.replace(payload=payload)
+    scales = np.asarray(scales, dtype=float)
+    if not np.any(scales != 1.0):
+        return dataclasses.replace(plant, arm=arm, **effects)
+    if isinstance(arm, ArmParams):
+        arm = arm.replace(masses=tuple(m * s for m, s in zip(arm.masses, scales, strict=True)),
+                          inertia=tuple(tuple(v * s for v in row) for row, s in zip(arm.inertia, scales, strict=True)))
+        return dataclasses.replace(plant, arm=arm, **effects)
+    arm = arm.replace(mass=arm.mass * scales, inertia=arm.inertia * scales[:, None, None])
+    return dataclasses.replace(plant, arm=arm, mass_scale=tuple(float(s) for s in scales), **effects)
 
 
 def box_plants(nominal: Plant, box: Uncertainty, n_random: int, seed: int) -> tuple[tuple[Plant, str], ...]:
@@ -132,15 +137,15 @@ def box_plants(nominal: Plant, box: Uncertainty, n_random: int, seed: int) -> tu
     out = []
     for corner in itertools.product(*axes):
         p, scales, (b, f, a) = corner[0], corner[1:1 + n], corner[1 + n:]
-        out.append((dataclasses.replace(nominal, arm=_scaled(nominal.arm.replace(payload=p), scales),
-                                        damping=tuple(b), frictionloss=tuple(f), armature=tuple(a)), "vertex"))
+        out.append((_scaled(nominal, p, scales, damping=tuple(b), frictionloss=tuple(f), armature=tuple(a)),
+                    "vertex"))
     rng = np.random.default_rng(seed)
     for _ in range(n_random):
         p = payload + rng.uniform(-box.payload, box.payload)
         scales = 1.0 + rng.uniform(-box.mass_scale, box.mass_scale)
         b, f, a = (rng.uniform(0.0, v) for v in (box.damping, box.friction, box.armature))
-        out.append((dataclasses.replace(nominal, arm=_scaled(nominal.arm.replace(payload=p), scales),
-                                        damping=tuple(b), frictionloss=tuple(f), armature=tuple(a)), "random"))
+        out.append((_scaled(nominal, p, scales, damping=tuple(b), frictionloss=tuple(f), armature=tuple(a)),
+                    "random"))
     return tuple(out)
 
 

@@ -62,7 +62,7 @@ def mjcf_signature(path: str | Path, source: str = "robot.mjcf") -> tuple:
 
 
 def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrator: str = "rk4",
-                      damping=0.0, frictionloss=0.0, armature=0.0) -> mujoco.MjModel:
+                      damping=0.0, frictionloss=0.0, armature=0.0, mass_scale=1.0) -> mujoco.MjModel:
     """Compile the MuJoCo model of a robot's plant, every setting applied with MjSpec.
 
     Each set of arguments is compiled once per content of the robot's files (:func:`mjcf_signature`);
@@ -78,6 +78,9 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
       frictionloss: scalar or (n,) dry joint friction [N·m] (plant perturbation), added to the file's.
       armature: scalar or (n,) rotor inertia reflected to each joint [kg·m²] (plant perturbation),
         added to the file's.
+      mass_scale: scalar or (n,) each link's mass scale (> 0): the mass and inertia of every body
+        the link carries (those without a joint of their own below it) times it (plant
+        perturbation; the payload is not scaled).
     Raises:
       InputError: bad arguments, the robot's file has changed since it was read, or MuJoCo refuses
         the model; one line.
@@ -94,6 +97,10 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
         raise InputError("integrator", f"expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
     effects = tuple(tuple(float(a) for a in per_joint(name, v, robot.n, lo=0.0)) for name, v in (
         ("damping", damping), ("frictionloss", frictionloss), ("armature", armature)))
+    scales = tuple(float(a) for a in per_joint("mass_scale", mass_scale, robot.n, lo=0.0))
+    if min(scales) <= 0.0:
+        raise InputError("mass_scale", f"must be > 0 on every link, got {list(scales)}")
+    effects += (scales,)
     signature = mjcf_signature(robot.mjcf)
     # repr keeps every float exactly (and -0.0 apart from 0.0), so equal keys give equal models.
     key = repr((payload, timestep, integrator, effects))
@@ -115,7 +122,7 @@ def _compiled(mjcf: str, request: Request, signature: tuple, key: str, payload: 
     robot = driven_robot(base, driven, mjcf, request)
     spec = driven.spec
     site = robot.site
-    damping, frictionloss, armature = effects
+    damping, frictionloss, armature, scales = effects
     spec.option.timestep = timestep
     spec.option.integrator = INTEGRATORS[integrator]
     for i, name in enumerate(robot.joint_names):  # the file's effects, plus the perturbation's
@@ -123,6 +130,8 @@ def _compiled(mjcf: str, request: Request, signature: tuple, key: str, payload: 
         j.damping = [robot.chain.damping[i] + damping[i], 0.0, 0.0]  # linear coefficient, then the polynomial terms
         j.frictionloss = robot.chain.frictionloss[i] + frictionloss[i]
         j.armature = robot.chain.armature[i] + armature[i]
+    if any(v != 1.0 for v in scales):
+        _scale_links(spec, base, robot, scales)
     # The payload: a body welded to the site's body at the site's pose (as compiled: in the
     # body's frame, whatever frames the file used), its mass at its origin.
     sid = base.site(site).id
@@ -152,3 +161,25 @@ def _compiled(mjcf: str, request: Request, signature: tuple, key: str, payload: 
                          f"MuJoCo compiled mass {float(b.mass[0]):g} kg, inertia {fmt_numbers(b.inertia)} kg·m² "
                          "(check the <compiler> bounds on mass and inertia)")
     return model, robot
+
+
+def _scale_links(spec: mujoco.MjSpec, base: mujoco.MjModel, robot: Robot, scales) -> None:
+    """Scale the mass and inertia of every body each chain link carries (its own body and the
+    bodies fixed below it) by the link's scale, in the spec, from the compiled base model's."""
+    link = {int(base.joint(name).bodyid[0]): i for i, name in enumerate(robot.joint_names)}
+    owner = np.full(base.nbody, -1)
+    for b in range(1, base.nbody):  # parents come before their children
+        owner[b] = link.get(b, owner[base.body_parentid[b]] if base.body_jntnum[b] == 0 else -1)
+    for b in range(1, base.nbody):
+        if owner[b] < 0 or base.body_mass[b] == 0.0:
+            continue
+        name = base.body(b).name
+        if not name:
+            raise InputError("mass_scale", f"body #{b} has no name, so its mass cannot be scaled; name it")
+        body = spec.body(name)
+        s = scales[owner[b]]
+        body.explicitinertial = True
+        body.mass = float(base.body_mass[b]) * s
+        body.ipos = base.body_ipos[b].tolist()
+        body.iquat = base.body_iquat[b].tolist()
+        body.inertia = (base.body_inertia[b] * s).tolist()

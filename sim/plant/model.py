@@ -54,6 +54,8 @@ class Plant:
       offset: (3,) a chain's end-effector offset in that site's or body's frame [m].
       lock: a chain's (joint name, value) pairs of joints off the chain [rad or m].
       limits: a chain's torque limits [N·m] where its file gives none (None: not given).
+      mass_scale: (n,) a chain's link mass scales, applied to its file's bodies (the 3R arm's
+        are in its numbers); the arm should be the chain scaled alike.
       The damping, frictionloss and armature of a chain's file are its own (in the arm); those
       here are added to them.
     """
@@ -67,6 +69,7 @@ class Plant:
     offset: tuple[float, ...] = (0.0, 0.0, 0.0)
     lock: tuple[tuple[str, float], ...] = ()
     limits: tuple[float, ...] | None = None
+    mass_scale: tuple[float, ...] = 1.0
 
     @classmethod
     def of(cls, scenario, **effects) -> Plant:
@@ -82,9 +85,11 @@ class Plant:
         return read_robot(self.mjcf, Request.of(self.site, self.offset, self.lock, self.limits))
 
     def __post_init__(self) -> None:
-        for name in ("damping", "frictionloss", "armature"):
+        for name in ("damping", "frictionloss", "armature", "mass_scale"):
             values = per_joint(name, getattr(self, name), self.arm.n, lo=0.0)
             object.__setattr__(self, name, tuple(float(v) for v in values))
+        if not isinstance(self.arm, Chain) and any(v != 1.0 for v in self.mass_scale):
+            raise InputError("mass_scale", "applies to a chain's file; a 3R arm's scaled masses are in its numbers")
         if isinstance(self.arm, Chain) and self.mjcf is None:
             raise InputError("mjcf", "a chain's plant is built from its MJCF file, which is not given")
 
@@ -96,12 +101,13 @@ class Plant:
     @property
     def nominal(self) -> bool:
         """True when the plant has none of the effects the analytic model leaves out."""
-        return not any(self.damping + self.frictionloss + self.armature)
+        return not any(self.damping + self.frictionloss + self.armature) and all(v == 1.0 for v in self.mass_scale)
 
     def to_dict(self) -> dict:
         """The plant as JSON: payload [kg], damping, frictionloss and armature (n each)."""
         return {"payload": self.arm.payload, "damping": list(self.damping),
-                "frictionloss": list(self.frictionloss), "armature": list(self.armature)}
+                "frictionloss": list(self.frictionloss), "armature": list(self.armature),
+                "mass_scale": list(self.mass_scale)}
 
     def build(self, torque_limit, timestep: float, **kwargs) -> mujoco.MjModel:
         """The MuJoCo model of this plant (see :func:`build_model`; a chain's torque limits are
@@ -112,7 +118,8 @@ class Plant:
                 raise InputError("torque_limit", f"{fmt_numbers(torque_limit)} differs from the motors' "
                                  f"{fmt_numbers(robot.torque_limit)}")
             return build_chain_model(robot, payload=self.arm.payload, timestep=timestep, damping=self.damping,
-                                     frictionloss=self.frictionloss, armature=self.armature, **kwargs)
+                                     frictionloss=self.frictionloss, armature=self.armature,
+                                     mass_scale=self.mass_scale, **kwargs)
         return build_model(self.arm, torque_limit, timestep, damping=self.damping,
                            frictionloss=self.frictionloss, armature=self.armature,
                            mjcf=self.mjcf, **kwargs)
