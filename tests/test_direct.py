@@ -261,6 +261,6 @@ def test_the_installed_console_script_runs(tmp_path):
     assert script.is_file(), "pip install -e . installs the workcycle command next to the interpreter"
     p = subprocess.run([str(script), "scenarios"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert (p.returncode, p.stderr) == (0, "")
-    assert p.stdout.splitlines()[0].startswith("cycloidal")
+    assert p.stdout.splitlines()[0].startswith("arm6")  # the shipped scenarios, by name
     p = subprocess.run([str(script), "evaluate", "--x", "nan,1,1,0,0,0"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stdout == "" and p.stderr.count("\n") == 1

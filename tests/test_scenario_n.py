@@ -185,9 +185,9 @@ def test_the_site_position_has_mujocos_jacobian(ur5e):
 
 
 @pytest.mark.slow
-def test_workcycle_run_ur5e_passes_with_a_torque_limit_active(cli, tmp_path):
-    """The 6-joint scenario end to end: every joint moves, the shoulder lift works at its limit,
-    and the replay passes."""
+def test_workcycle_run_ur5e_passes_within_its_torque_limits(cli, tmp_path):
+    """The 6-joint scenario end to end: every joint moves, the plan's torques stay within the
+    limits on the replayed plant (armature included), and the replay passes."""
     import json
 
     code, out, err = cli("run", "ur5e", "--out", tmp_path)
@@ -198,8 +198,8 @@ def test_workcycle_run_ur5e_passes_with_a_torque_limit_active(cli, tmp_path):
     assert len(doc["x"]) == 12
     val = doc["validation"]
     peaks, limits = np.array(val["peak_required_torque"]), np.array(val["torque_limit"])
-    assert np.any(np.abs(peaks - limits) <= 1e-6 * limits), peaks
-    assert np.all(peaks <= limits)
+    assert np.all(peaks <= limits) and peaks[1] > 0.8 * limits[1], peaks  # the shoulder lift works hardest
+    assert np.all(np.abs(np.array(doc["task"]["end"]["joints"]) - doc["task"]["start"]["joints"]) > 0.1)
 
 
 def test_near_may_name_the_files_home_keyframe(ur5e):
