@@ -106,3 +106,22 @@ def test_an_arm_optimised_without_its_armature_fails_its_own_plant():
     report = validate(without, optimize(pr, np.random.default_rng(1), max_evaluations=4000).x)  # the file's plant
     assert not report.passed
     assert "tracking" in {c.check.label for c in report.checks if not c.passed}
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("", "limits.torque: required: robot.mjcf gives joint 'joint1' no torque limit (no forcerange on its actuator, "
+         "no actuatorfrcrange); give limits.torque, 7 values [N·m] in chain order"),
+    ("[limits]\ntorque = [300, 300]\n", "limits.torque: expected a scalar or 7 values, one per joint of the chain, "
+                                        "got 2"),
+])
+def test_a_file_without_torque_limits_needs_them_from_the_scenario(tmp_path, cli, extra, message):
+    path = MENAGERIE / "kuka_iiwa_14/iiwa14.xml"
+    if not path.exists():
+        pytest.skip(f"{path} is not here (MuJoCo Menagerie's arms, unchanged, at ../shared/menagerie)")
+    scenario = tmp_path / "k.toml"
+    scenario.write_text(f'[robot]\nmjcf = "{path}"\n[task]\n'
+                        f"start = {{ joints = [0.0, 0.8, 0.0, -1.6, 0.0, 0.0, 0.0] }}\n"
+                        f"end = {{ joints = [1.0, 0.4, 0.5, -1.0, 0.6, 0.5, 0.8] }}\n" + extra, encoding="utf-8")
+    code, out, err = cli("run", scenario, "--out", tmp_path / "runs")
+    assert (code, out, err) == (2, "", f"workcycle: error: {message}\n")
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())

@@ -69,7 +69,7 @@ def _arm_from_file(t: dict, given: set, mjcf: Path, reader: RobotReader | None) 
     try:
         arm, motor_limits, robot["site"] = reader.read(mjcf, robot["site"], **file_options(t, given))
     except InputError as e:  # a model that cannot be used; any other exception is a bug
-        if e.field.startswith("robot."):
+        if e.field.startswith(("robot.", "limits.")):  # a scenario field (robot.site, limits.torque, ...)
             raise ScenarioError(e.field, e.reason) from None
         raise ScenarioError("robot.mjcf", str(e)) from None
     motor_limits = [float(a) for a in motor_limits]
