@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numba
 import numpy as np
 
 from workcycle.optimizer.arm import backend
@@ -57,6 +58,14 @@ TORQUE_ROUNDOFF = 1e-9
 
 #: The kernel of each torque back end (workcycle.optimizer.arm.backend.BACKENDS).
 _KERNELS = {"closed_form": closed_form, "chain": chain_kernel}
+
+#: Swarms smaller than this are evaluated on one thread. A particle costs about 0.1 ms; below
+#: about 64 per thread the fork and join cost more than the second thread gives, and on a shared
+#: machine a worker that the OS has descheduled holds up every call at the join (9 particles:
+#: 1.4 ms on one thread, 5.7 ms on two, load average 2.6 on 2 cores). The default search's
+#: swarms (20, 30) and polishes (9, 13) all run single-threaded; each particle's bits are the
+#: same on any number of threads (tests/test_objective.py).
+THREADED_FROM = 128
 
 # Smallest t_a (and trapezoid t_z) a free shape is evaluated with [s]; below its bound the
 # shape is penalised anyway, this only keeps the motion defined.
@@ -351,7 +360,15 @@ class Problem:
         args = (np.array(x_eval[:, :2 * nj], order="C"), self.q_start, self.path, np.array(ta, order="C"),
                 np.array(tz, order="C"), self._models)
         outs = (float(self.dt), float(self.horizon), refine_from, p, peak, tpeak, speak)
-        self._kernel.evaluate_swarm(*args, self._plant, *outs)
+        threads = numba.get_num_threads()
+        if p_count < THREADED_FROM and threads > 1:
+            numba.set_num_threads(1)
+            try:
+                self._kernel.evaluate_swarm(*args, self._plant, *outs)
+            finally:
+                numba.set_num_threads(threads)
+        else:
+            self._kernel.evaluate_swarm(*args, self._plant, *outs)
         tm = self.timing(x_eval)
         v, t0 = x[:, :nj], x[:, nj:2 * nj]
         sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]
