@@ -205,8 +205,14 @@ def _default_search(problem: Problem, rng, search: SearchSettings, over: dict, c
         s = dataclasses.replace(s, particles=FREE_SHAPE_PARTICLES,
                                 run_evaluations=FREE_SHAPE_RUN_EVALUATIONS)
 
+    last = {}  # the best point mapped once, not at every entry that repeats it
+
     def in_x(h):
-        return dataclasses.replace(h, best_x=to_x(h.best_x[None, :])[0])
+        key = h.best_x.tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = to_x(h.best_x[None, :])[0]
+        return dataclasses.replace(h, best_x=last[key].copy())
 
     cb = None if callback is None else (lambda h: callback(in_x(h)))
     seeds = synchronised_seeds(problem, 10)

@@ -83,7 +83,7 @@ class IterLog:
     phase: str = "swarm"
 
     def as_dict(self) -> dict:
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["best_x"] = self.best_x.tolist()
         return d
 

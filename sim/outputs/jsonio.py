@@ -39,7 +39,11 @@ def _nonfinite(obj, at: str = ""):
         obj = obj.tolist()
     if isinstance(obj, (list, tuple)):
         for i, v in enumerate(obj):
-            yield from _nonfinite(v, f"{at}[{i}]")
+            if type(v) is float:  # the common case, without a nested generator
+                if not math.isfinite(v):
+                    yield f"{at}[{i}]", v
+            else:
+                yield from _nonfinite(v, f"{at}[{i}]")
     elif isinstance(obj, (float, np.floating)) and not math.isfinite(float(obj)):
         yield at, float(obj)
 
@@ -62,8 +66,8 @@ def jsonable(obj):
             if note is not None and f"{k}{NOTE_SUFFIX}" not in out:
                 out[f"{k}{NOTE_SUFFIX}"] = note
         return out
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
+    if isinstance(obj, (list, tuple)):  # a finite float as is (the common case), the rest by type
+        return [v if type(v) is float and math.isfinite(v) else jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return jsonable(obj.tolist())
     if isinstance(obj, (bool, np.bool_)):
