@@ -84,12 +84,12 @@ def _say(line: str) -> None:
     print(f"workcycle: {line}", file=sys.stderr, flush=True)
 
 
-def _ready(sc) -> None:
-    """Compile the scenario's kernel before the work starts, saying so when it compiles (the
-    first run), so that no progress bar shows an ETA while it does."""
+def _ready(sc, kernel: bool = True) -> None:
+    """Compile the scenario's kernel (without ``kernel``, only its dynamics) before the work
+    starts, saying so when it compiles (the first run), so that no progress bar shows an ETA."""
     from workcycle.sim.jobs.warmup import warm_up
 
-    warm_up(sc.problem, _say)
+    warm_up(sc.problem, _say, kernel=kernel)
 
 
 # -- the commands -----------------------------------------------------------------------------
@@ -185,7 +185,7 @@ def cmd_validate(args) -> int:
     ranges = PerturbationRanges(**given) if given else None  # None: the scenario's [uncertainty] or the defaults
     if args.perturb is not None:
         scenario_box(sc, ranges)  # a box whose plants cannot exist is refused before any replay
-    _ready(sc)
+    _ready(sc, kernel=False)  # a replay needs the arm's dynamics only
     report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
     rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
                      open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb is not None else None)

@@ -42,13 +42,16 @@ def _estimate(problem: Problem) -> int:
     return COMPILE_ESTIMATE_S[arms.torque_backend(problem.arm)]
 
 
-def warm_up(problem: Problem, say=None) -> float:
+def warm_up(problem: Problem, say=None, *, kernel: bool = True) -> float:
     """Compile (or load from numba's cache) what evaluating and replaying ``problem`` runs.
 
     Args:
       problem: the scenario's problem.
       say: called with a line of text when the warm-up turns out to compile, and again when it
         is done; None to stay silent.
+      kernel: also the objective's kernel; False for a command that only replays (validate):
+        the 3R arm's dynamics are NumPy, and loading the kernel would cost numba's start-up
+        (about 0.5 s) for nothing.
     Returns:
       The wall time the warm-up took [s].
     """
@@ -73,7 +76,8 @@ def warm_up(problem: Problem, say=None) -> float:
     if watcher is not None:
         watcher.start()
     try:
-        problem.evaluate(x, refine="all")
+        if kernel:
+            problem.evaluate(x, refine="all")
         arms.inverse_dynamics(q, q, q, problem.arm)
         arms.mass_matrix(q, problem.arm)
         arms.gravity_torque(q, problem.arm)
