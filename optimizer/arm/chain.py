@@ -21,7 +21,6 @@ import math
 
 import numpy as np
 
-from workcycle.optimizer.arm import chain_rnea
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import frozen
 
@@ -233,6 +232,8 @@ def inverse_dynamics(q, qd, qdd, chain: Chain) -> np.ndarray:
     batch, (q, qd, qdd) = _states(chain, q=q, qd=qd, qdd=qdd)
     out = np.empty_like(q)
     if q.shape[0]:
+        from workcycle.optimizer.arm import chain_rnea  # numba: loaded where the passes run
+
         chain_rnea.inverse_batch(q, qd, qdd, rot, offset, moment, inertia, mass, g, out)
     return out.reshape(batch + (chain.n,))
 
@@ -256,6 +257,8 @@ def mass_matrix(q, chain: Chain) -> np.ndarray:
     batch, (q,) = _states(chain, q=q)
     out = np.empty((q.shape[0], chain.n, chain.n))
     if q.shape[0]:
+        from workcycle.optimizer.arm import chain_rnea
+
         chain_rnea.mass_batch(q, rot, offset, moment, inertia, mass, out)
     return out.reshape(batch + (chain.n, chain.n))
 
@@ -267,6 +270,8 @@ def _points(q, chain: Chain) -> tuple[tuple, np.ndarray]:
     batch, (q,) = _states(chain, q=q)
     out = np.zeros((q.shape[0], chain.n, 3, 3))
     if q.shape[0]:
+        from workcycle.optimizer.arm import chain_rnea
+
         chain_rnea.kinematics_batch(q, rot, offset, points, out)
     return batch, out
 

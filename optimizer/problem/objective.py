@@ -16,9 +16,9 @@ keeps |M_i| <= M_max,i at every instant of the planned motion, not only at the s
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 
-import numba
 import numpy as np
 
 from workcycle.optimizer.arm import backend
@@ -27,8 +27,6 @@ from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import constraint_names, x_names
 from workcycle.optimizer.base.values import per_joint
-from workcycle.optimizer.kernels import chain as chain_kernel
-from workcycle.optimizer.kernels import closed_form
 from workcycle.optimizer.motion.profile import (
     MODELS,
     SCURVE,
@@ -56,8 +54,9 @@ REFINE_MARGIN = 0.02
 #: round-off alone.
 TORQUE_ROUNDOFF = 1e-9
 
-#: The kernel of each torque back end (workcycle.optimizer.arm.backend.BACKENDS).
-_KERNELS = {"closed_form": closed_form, "chain": chain_kernel}
+#: The kernel of each torque back end (workcycle.optimizer.arm.backend.BACKENDS), imported at the
+#: first evaluation: numba loads only where a kernel runs (a replay of the 3R arm needs none).
+_KERNELS = {"closed_form": "workcycle.optimizer.kernels.closed_form", "chain": "workcycle.optimizer.kernels.chain"}
 
 #: Swarms smaller than this are evaluated on one thread. A particle costs about 0.1 ms; below
 #: about 64 per thread the fork and join cost more than the second thread gives, and on a shared
@@ -220,7 +219,7 @@ class Problem:
         # the box's rows, computed once per problem: the kernel, the checks and the recordings use them
         rows = backend.box_rows(box, self.arm)
         object.__setattr__(self, "_box_rows", rows)
-        object.__setattr__(self, "_kernel", _KERNELS[backend.torque_backend(self.arm)])
+        object.__setattr__(self, "_kernel_module", _KERNELS[backend.torque_backend(self.arm)])
         object.__setattr__(self, "_plant", backend.kernel_plant(self.arm, box, rows))
 
     # -- derived quantities -------------------------------------------------------------------
@@ -360,15 +359,18 @@ class Problem:
         args = (np.array(x_eval[:, :2 * nj], order="C"), self.q_start, self.path, np.array(ta, order="C"),
                 np.array(tz, order="C"), self._models)
         outs = (float(self.dt), float(self.horizon), refine_from, p, peak, tpeak, speak)
+        kernel = importlib.import_module(self._kernel_module)
+        import numba  # loaded with the kernel
+
         threads = numba.get_num_threads()
         if p_count < THREADED_FROM and threads > 1:
             numba.set_num_threads(1)
             try:
-                self._kernel.evaluate_swarm(*args, self._plant, *outs)
+                kernel.evaluate_swarm(*args, self._plant, *outs)
             finally:
                 numba.set_num_threads(threads)
         else:
-            self._kernel.evaluate_swarm(*args, self._plant, *outs)
+            kernel.evaluate_swarm(*args, self._plant, *outs)
         tm = self.timing(x_eval)
         v, t0 = x[:, :nj], x[:, nj:2 * nj]
         sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]
