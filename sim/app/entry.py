@@ -10,9 +10,11 @@ handles them.
 
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import sys
+import threading
 
 #: What each signal prints while the program starts; it then exits with 128 + the signal.
 _WORDS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
@@ -37,6 +39,28 @@ def caused_by_interrupt(error: BaseException) -> bool:
     return False
 
 
+def _end_now(code: int) -> None:
+    """End the process with ``code`` without the interpreter's teardown, when nothing is left to
+    do: the exit handlers (Rerun's shutdown, multiprocessing's cleanup of children, logging) run
+    first, then the output is flushed, and only the freeing of every loaded module is skipped
+    (about 0.5 s with numba, MuJoCo and Rerun loaded, on a loaded 2-core machine). A thread that
+    is still running, or output that cannot be flushed, leaves the ending to the interpreter."""
+    if any(t is not threading.main_thread() and not t.daemon for t in threading.enumerate()):
+        return
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed pipe: the interpreter reports it as it ends
+        return
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    os._exit(code)
+
+
 def main() -> int:
     for sig in _WORDS:
         signal.signal(sig, _signalled_while_starting)
@@ -54,6 +78,7 @@ def main() -> int:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
+    _end_now(code)
     return code
 
 
