@@ -65,6 +65,7 @@ __all__ = [
 MODELS = ("scurve", "trapezoid", "cycloidal", "quintic")
 SCURVE, TRAPEZOID, CYCLOIDAL, QUINTIC = range(4)
 _TWO_PI = 2.0 * math.pi
+_LARGEST = float(np.finfo(float).max)
 #: T·v/|s| of the quintic: its peak velocity is 15|s|/(8T).
 _QUINTIC_T = 15.0 / 8.0
 
@@ -269,29 +270,33 @@ def timing(x, s, ta, tz, t_cap: float, models=(SCURVE, SCURVE, SCURVE)) -> Timin
     n = s.shape[0]
     if _layout(x, n):
         ta, tz = x[..., 2 * n:3 * n], x[..., 3 * n:4 * n]
-    ta = np.broadcast_to(np.asarray(ta, dtype=float), x.shape[:-1] + (n,))
-    tz = np.broadcast_to(np.asarray(tz, dtype=float), x.shape[:-1] + (n,))
+    # (n,) or (..., n): the joints' columns broadcast against v's in the arithmetic below
+    ta = np.asarray(ta, dtype=float)
+    tz = np.asarray(tz, dtype=float)
     v = np.maximum(x[..., :n], 0.0)
     t0 = x[..., n:2 * n]
     still = s == 0.0
     dur = np.empty(x.shape[:-1] + (n,))
     cruise = np.empty_like(dur)
     acc = np.empty_like(dur)
+    ids = [int(m) for m in models]
     with np.errstate(divide="ignore", invalid="ignore"):
-        for j in range(n):
-            m = int(models[j])
-            sa = abs(float(s[j]))
-            dur[..., j] = duration(m, sa, v[..., j], ta[..., j], tz[..., j])
-            acc[..., j] = peak_acceleration(m, sa, v[..., j], ta[..., j], tz[..., j])
+        for m in sorted(set(ids)):  # the joints of one model at once: each element's operations are a joint's
+            cols = [j for j in range(n) if ids[j] == m]
+            sa = np.abs(s[cols])
+            vj, taj, tzj = v[..., cols], ta[..., cols], tz[..., cols]
+            dur[..., cols] = duration(m, sa, vj, taj, tzj)
+            acc[..., cols] = peak_acceleration(m, sa, vj, taj, tzj)
             if m == SCURVE:
-                cruise[..., j] = sa / v[..., j] - tz[..., j] - 2.0 * ta[..., j]
+                cruise[..., cols] = sa / vj - tzj - 2.0 * taj
             elif m == TRAPEZOID:
-                cruise[..., j] = sa / v[..., j] - tz[..., j]
+                cruise[..., cols] = sa / vj - tzj
             else:
-                cruise[..., j] = 0.0
+                cruise[..., cols] = 0.0
     dur = np.where(still, 0.0, dur)
     cruise = np.where(still, 0.0, cruise)
-    acc = np.where(still, 0.0, np.nan_to_num(acc, nan=0.0))
+    # nan_to_num(acc, nan=0.0), without its overhead
+    acc = np.where(still | np.isnan(acc), 0.0, np.clip(acc, -_LARGEST, _LARGEST))
     end = np.where(still, 0.0, t0 + dur)
     return Timing(v=v, t0=t0, accel=acc, cruise=cruise, duration=dur, end=end,
                   t_max=t_cap - dur, cycle_time=np.max(end, axis=-1))

@@ -221,6 +221,10 @@ class Problem:
         object.__setattr__(self, "_box_rows", rows)
         object.__setattr__(self, "_kernel_module", _KERNELS[backend.torque_backend(self.arm)])
         object.__setattr__(self, "_plant", backend.kernel_plant(self.arm, box, rows))
+        # fixed per problem, so computed once: the names, and the joints with no cruise to keep
+        # positive (no path, or a model without one)
+        object.__setattr__(self, "_names", constraint_names(self.shape_free, n))
+        object.__setattr__(self, "_no_cruise", (self.path == 0.0) | ~np.array([has_cruise(int(m)) for m in models]))
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -252,7 +256,7 @@ class Problem:
     @property
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the constraints, in the order of Evaluation.sigma."""
-        return constraint_names(self.shape_free, self.n)
+        return self._names
 
     @property
     def path(self) -> np.ndarray:
@@ -374,9 +378,7 @@ class Problem:
         tm = self.timing(x_eval)
         v, t0 = x[:, :nj], x[:, nj:2 * nj]
         sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]
-        # A joint with no path, or a model with no cruise, has no cruise to keep positive.
-        no_cruise = (self.path == 0.0) | ~np.array([has_cruise(int(m)) for m in self._models])
-        sigma[5] = np.where(no_cruise, 0.0, sigma[5])
+        sigma[5] = np.where(self._no_cruise, 0.0, sigma[5])
         if self.shape_free:
             ta_x, tz_x = x[:, 2 * nj:3 * nj], x[:, 3 * nj:4 * nj]
             jerk = np.empty((p_count, nj))
