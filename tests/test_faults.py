@@ -217,14 +217,17 @@ import sys
 import numpy as np
 if sys.argv[1] == "cli":  # compile after what the command line loads
     import workcycle.sim.app.cli  # noqa: F401
+from workcycle.optimizer.problem.objective import THREADED_FROM
 from workcycle.optimizer.scenario.loader import ASSETS, load
 from workcycle.sim.plant.robot import READER
 out = []
 for name in ("paper", "ur5e_robust", "ur5e"):
     pr = load(ASSETS / f"{name}.toml", reader=READER).problem
     lo, hi = pr.bounds()
-    xs = lo + (hi - lo) * np.random.default_rng(1).random((24, pr.dim))
-    for batch in (xs, xs[:1]):  # a batch of one is another signature (read-only shapes)
+    xs = lo + (hi - lo) * np.random.default_rng(1).random((THREADED_FROM, pr.dim))
+    # threaded (on the process's threads), on one thread, and a batch of one: another signature
+    # (read-only shapes)
+    for batch in (xs, xs[:24], xs[:1]):
         ev = pr.evaluate(batch, refine="all")
         out.append(np.concatenate([ev.f, ev.P.ravel(), ev.peak_torque.ravel(), ev.sampled_peak.ravel()]))
 print(np.concatenate(out).tobytes().hex())
