@@ -172,13 +172,15 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
     x = np.asarray(x, dtype=float)
     if x.shape != (pr.dim,) or not np.all(np.isfinite(x)):
         raise InputError("x", f"expected {pr.dim} finite numbers {', '.join(pr.x_names)}, got {x.tolist()}")
-    starts = x[pr.n:2 * pr.n]
+    starts = pr.timing(x[None, :]).t0[0]  # x's start times (a spline's joints all start at 0)
     if np.any(starts < 0):
         raise InputError("x", f"start times must be >= 0 (the replay starts at rest at A at t = 0), "
                          f"got {starts.tolist()}")
     tk = float(pr.timing(x[None, :]).cycle_time[0])
     if not math.isfinite(tk):
         raise InputError("x", "every joint that moves needs a positive velocity")
+    if tk <= 0.0:  # a spline's duration T (a profile's cycle always lasts)
+        raise InputError("x", f"the cycle must last longer than 0 s, got t_k = {tk:g} s")
     end = tk + scenario.validation.settle_time
     if end > pr.horizon:
         raise InputError("x", f"the cycle lasts {end:.4g} s, beyond the replay horizon of {pr.horizon:g} s "
