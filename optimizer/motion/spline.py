@@ -29,7 +29,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from workcycle.optimizer.base.errors import InputError
 
@@ -73,8 +72,11 @@ def knot_vector(knots: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=None)
-def _splines(knots: int) -> tuple[BSpline, ...]:
-    """The basis as vector-valued splines and their first three derivatives (w.r.t. u)."""
+def _splines(knots: int) -> tuple:
+    """The basis as vector-valued splines (SciPy's BSpline) and their first three derivatives
+    (w.r.t. u)."""
+    from scipy.interpolate import BSpline  # SciPy loads with the first spline (0.4 s), not for every scenario
+
     ncp = knots + 2 * _FIXED
     b = BSpline(knot_vector(knots), np.eye(ncp), DEGREE, extrapolate=False)
     return (b, b.derivative(1), b.derivative(2), b.derivative(3))

@@ -22,7 +22,6 @@ polish's samples exceeds a limit, that joint's δ grows by the excess and the po
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from workcycle.optimizer.arm.dynamics import torque_from_trig
 from workcycle.optimizer.arm.params import ArmParams, dynamics_coefficients
@@ -140,6 +139,8 @@ class PolishGrid:
 def _solve(grid: PolishGrid, x0, limits, bounds, chosen):
     """SLSQP rounds on the near constraints, from x0 and the constraints ``chosen`` before (a
     mask, or an empty one); returns (x, the constraints chosen, objective evaluations)."""
+    from scipy.optimize import minimize  # SciPy loads where a spline is polished (0.4 s)
+
     cache: dict = {}
 
     def full(x):
