@@ -16,6 +16,7 @@ keeps |M_i| <= M_max,i at every instant of the planned motion, not only at the s
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 
 import numpy as np
@@ -26,8 +27,6 @@ from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import constraint_names, x_names
 from workcycle.optimizer.base.values import per_joint
-from workcycle.optimizer.kernels import chain as chain_kernel
-from workcycle.optimizer.kernels import closed_form
 from workcycle.optimizer.motion.profile import (
     MODELS,
     SCURVE,
@@ -55,8 +54,17 @@ REFINE_MARGIN = 0.02
 #: round-off alone.
 TORQUE_ROUNDOFF = 1e-9
 
-#: The kernel of each torque back end (workcycle.optimizer.arm.backend.BACKENDS).
-_KERNELS = {"closed_form": closed_form, "chain": chain_kernel}
+#: The kernel of each torque back end (workcycle.optimizer.arm.backend.BACKENDS), imported at the
+#: first evaluation: numba loads only where a kernel runs (a replay of the 3R arm needs none).
+_KERNELS = {"closed_form": "workcycle.optimizer.kernels.closed_form", "chain": "workcycle.optimizer.kernels.chain"}
+
+#: Swarms smaller than this are evaluated on one thread. A particle costs about 0.1 ms; below
+#: about 64 per thread the fork and join cost more than the second thread gives, and on a shared
+#: machine a worker that the OS has descheduled holds up every call at the join (9 particles:
+#: 1.4 ms on one thread, 5.7 ms on two, load average 2.6 on 2 cores). The default search's
+#: swarms (20, 30) and polishes (9, 13) all run single-threaded; each particle's bits are the
+#: same on any number of threads (tests/test_objective.py).
+THREADED_FROM = 128
 
 # Smallest t_a (and trapezoid t_z) a free shape is evaluated with [s]; below its bound the
 # shape is penalised anyway, this only keeps the motion defined.
@@ -211,8 +219,12 @@ class Problem:
         # the box's rows, computed once per problem: the kernel, the checks and the recordings use them
         rows = backend.box_rows(box, self.arm)
         object.__setattr__(self, "_box_rows", rows)
-        object.__setattr__(self, "_kernel", _KERNELS[backend.torque_backend(self.arm)])
+        object.__setattr__(self, "_kernel_module", _KERNELS[backend.torque_backend(self.arm)])
         object.__setattr__(self, "_plant", backend.kernel_plant(self.arm, box, rows))
+        # fixed per problem, so computed once: the names, and the joints with no cruise to keep
+        # positive (no path, or a model without one)
+        object.__setattr__(self, "_names", constraint_names(self.shape_free, n))
+        object.__setattr__(self, "_no_cruise", (self.path == 0.0) | ~np.array([has_cruise(int(m)) for m in models]))
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -244,7 +256,7 @@ class Problem:
     @property
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the constraints, in the order of Evaluation.sigma."""
-        return constraint_names(self.shape_free, self.n)
+        return self._names
 
     @property
     def path(self) -> np.ndarray:
@@ -351,13 +363,22 @@ class Problem:
         args = (np.array(x_eval[:, :2 * nj], order="C"), self.q_start, self.path, np.array(ta, order="C"),
                 np.array(tz, order="C"), self._models)
         outs = (float(self.dt), float(self.horizon), refine_from, p, peak, tpeak, speak)
-        self._kernel.evaluate_swarm(*args, self._plant, *outs)
+        kernel = importlib.import_module(self._kernel_module)
+        import numba  # loaded with the kernel
+
+        threads = numba.get_num_threads()
+        if p_count < THREADED_FROM and threads > 1:
+            numba.set_num_threads(1)
+            try:
+                kernel.evaluate_swarm(*args, self._plant, *outs)
+            finally:
+                numba.set_num_threads(threads)
+        else:
+            kernel.evaluate_swarm(*args, self._plant, *outs)
         tm = self.timing(x_eval)
         v, t0 = x[:, :nj], x[:, nj:2 * nj]
         sigma = [-v, v - self.v_max, -t0, t0 - tm.t_max, peak - (lim - TORQUE_ROUNDOFF), -tm.cruise]
-        # A joint with no path, or a model with no cruise, has no cruise to keep positive.
-        no_cruise = (self.path == 0.0) | ~np.array([has_cruise(int(m)) for m in self._models])
-        sigma[5] = np.where(no_cruise, 0.0, sigma[5])
+        sigma[5] = np.where(self._no_cruise, 0.0, sigma[5])
         if self.shape_free:
             ta_x, tz_x = x[:, 2 * nj:3 * nj], x[:, 3 * nj:4 * nj]
             jerk = np.empty((p_count, nj))
