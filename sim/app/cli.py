@@ -33,7 +33,7 @@ from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE
 from workcycle.sim.app import help as helptext
 from workcycle.sim.app import sweep_command
 from workcycle.sim.app.entry import caused_by_interrupt
-from workcycle.sim.app.flags import field_type, number
+from workcycle.sim.app.flags import add_verdict_flags, field_type, number
 from workcycle.sim.app.help import X_UNITS
 from workcycle.sim.app.lazy import lazy
 from workcycle.sim.outputs.rundir import OutputError, remove_staging
@@ -42,6 +42,7 @@ jobs = lazy("workcycle.sim.jobs.commands")
 pareto_job = lazy("workcycle.sim.jobs.pareto")
 pipeline = lazy("workcycle.sim.jobs.pipeline")
 text = lazy("workcycle.sim.outputs.text")
+verdicts = lazy("workcycle.sim.outputs.verdicts")
 
 
 def dumps(obj) -> str:
@@ -72,7 +73,7 @@ def _flag(args, field: str) -> str:
     """The name the user gave a library field on this command line."""
     if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
         return "--result"
-    if field in ("x", "result", "out", "points", "plots", "samples", "scheduler", "workers"):
+    if field in ("x", "result", "out", "points", "plots", "samples", "scheduler", "workers", "junit", "summary"):
         return "--" + field
     if field.startswith("ranges."):  # validate's box: --perturb-payload, ...
         return "--perturb-" + field.removeprefix("ranges.")
@@ -161,12 +162,14 @@ def cmd_regress(args) -> int:
     from workcycle.sim.analysis.regress import default_x, regress
     from workcycle.sim.outputs.validation_text import format_regression
 
+    verdicts.check_paths(junit=args.junit, summary=args.summary)  # before any work: nothing written on bad input
     sc = _result_scenario(args)
     x = _x_of(args, sc)
     x = default_x(sc) if x is None else x
     _ready(sc)
     r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
                 mass_tolerance=args.mass_tolerance, relative_tolerance=args.relative_tolerance)
+    verdicts.write("regress", r.to_dict(), sc.name, junit=args.junit, summary=args.summary)
     print(dumps(r.to_dict()) if args.json else format_regression(r))
     return EXIT_OK if r.passed else EXIT_FAIL
 
@@ -176,6 +179,7 @@ def cmd_validate(args) -> int:
     from workcycle.sim.outputs.validation_text import format_robustness, format_validation
     from workcycle.sim.validate.checks import validate
 
+    verdicts.check_paths(junit=args.junit, summary=args.summary)  # before any work: nothing written on bad input
     sc = _result_scenario(args)
     x = _x_of(args, sc)
     given = {k: getattr(args, f"perturb_{k}") for k in _RANGES if getattr(args, f"perturb_{k}") is not None}
@@ -189,10 +193,11 @@ def cmd_validate(args) -> int:
     report = validate(sc, x, open_loop=args.open_loop, feedforward=args.feedforward)
     rb = (robustness(sc, x, args.perturb, seed=args.perturb_seed, ranges=ranges,
                      open_loop=args.open_loop, feedforward=args.feedforward) if args.perturb is not None else None)
+    out = report.to_dict()
+    if rb is not None:
+        out["perturbed"] = rb.to_dict()
+    verdicts.write("validate", out, sc.name, junit=args.junit, summary=args.summary)
     if args.json:
-        out = report.to_dict()
-        if rb is not None:
-            out["perturbed"] = rb.to_dict()
         print(dumps(out))
     else:
         print(format_validation(report, text.title(sc)))
@@ -211,9 +216,11 @@ def _folder_job_args(args):
 
 
 def cmd_run(args) -> int:
+    verdicts.check_paths(junit=args.junit, summary=args.summary)  # before any work: nothing written on bad input
     sc, seed, out = _folder_job_args(args)
     r = pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
                      progress=not args.json and sys.stderr.isatty(), say=_say)
+    verdicts.write("run", r.document, sc.name, junit=args.junit, summary=args.summary)
     print(dumps(r.document) if args.json else text.format_run(sc, r))
     return EXIT_OK if r.chosen is not None else EXIT_FAIL
 
@@ -263,6 +270,7 @@ def _add_harness_commands(sub) -> None:
                    help="where a joint's difference exceeds its absolute tolerance, the largest relative "
                         f"difference accepted (default {RELATIVE_TOLERANCE:g}; 0: absolute only)")
     r.add_argument("--json", action="store_true", help="print one JSON object")
+    add_verdict_flags(r)
     r.set_defaults(func=cmd_regress)
 
     v = sub.add_parser("validate", help="replay a cycle under torque control in MuJoCo and check it",
@@ -292,6 +300,7 @@ def _add_harness_commands(sub) -> None:
                    help=f"joint dry friction in [0, F] N·m (default {d.friction:g})")
     v.add_argument("--perturb-armature", type=field_type("uncertainty.armature"), metavar="A",
                    help=f"rotor armature in [0, A] kg·m² (default {d.armature:g})")
+    add_verdict_flags(v)
     v.set_defaults(func=cmd_validate)
 
 
@@ -341,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     u.add_argument("--algorithm", choices=("default", "paper"), help=helptext.ALGORITHM_HELP)
     u.add_argument("--plots", action="store_true", help=f"also write PNG figures ({helptext.PLOTS_NEED})")
     u.add_argument("--json", action="store_true", help="print result.json instead of the summary")
+    add_verdict_flags(u)
     u.set_defaults(func=cmd_run)
 
     s = sub.add_parser("scenarios", help="list the shipped scenarios (workcycle run NAME runs one)",

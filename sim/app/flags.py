@@ -43,3 +43,12 @@ def field_type(name: str):
     section, _, key = name.rpartition(".")
     f = FIELDS[section][key]
     return number(f.lo, f.hi, integer=f.kind == "int", lo_open=f.lo_open, field=name)
+
+
+def add_verdict_flags(parser) -> None:
+    """--junit FILE and --summary FILE: the command's checks for a CI system
+    (:mod:`workcycle.sim.outputs.verdicts`)."""
+    parser.add_argument("--junit", metavar="FILE", help="also write the checks as JUnit XML, one testcase each "
+                        "(GitLab, Jenkins and GitHub test reporters read it)")
+    parser.add_argument("--summary", metavar="FILE", help="also write the checks as a Markdown table (a CI job's "
+                        "summary)")
