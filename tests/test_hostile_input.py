@@ -496,7 +496,8 @@ FLAG_FIELDS = {
     "--relative-tolerance": None, "--workers": None,
 }
 #: The options that take text, not a number.
-TEXT_OPTIONS = {"--x", "--result", "--out", "--algorithm", "--feedforward", "--scheduler", "--beside", "--junit", "--summary"}
+TEXT_OPTIONS = {"--x", "--result", "--out", "--algorithm", "--feedforward", "--scheduler", "--beside", "--junit",
+                "--summary"}
 
 
 def _numeric_options():
