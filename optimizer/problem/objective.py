@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import math
 
 import numpy as np
 
@@ -40,6 +39,7 @@ from workcycle.optimizer.motion.profile import (
     trajectory,
     velocity_for_duration,
 )
+from workcycle.optimizer.problem.limits import CycleLimits
 
 __all__ = ["REFINE_MARGIN", "Evaluation", "Problem", "constraint_names"]
 
@@ -127,7 +127,7 @@ def _weighted_sum(p: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class Problem:
+class Problem(CycleLimits):
     """One work-cycle optimisation problem (spec §3-5) in SI units; every field is required
     (a scenario file's defaults are those of :data:`workcycle.optimizer.config.schema.FIELDS`).
 
@@ -206,15 +206,7 @@ class Problem:
                                  "time t_z must be > 0")
         if np.any(self.t_accel_min > self.t_accel_max):
             raise InputError("t_accel_min", "must not exceed t_accel_max")
-        if not (math.isfinite(self.cycle_cap) and self.cycle_cap > 0):
-            raise InputError("cycle_cap", "must be a positive number of seconds")
-        if not (math.isfinite(self.dt) and 0 < self.dt <= self.cycle_cap):
-            raise InputError("dt", "must be positive and not longer than the cycle-time cap")
-        if not (math.isfinite(self.torque_reserve) and 0 <= self.torque_reserve < 1):
-            raise InputError("torque_reserve", "must be a fraction in [0, 1)")
-        box = self.uncertainty if self.uncertainty is not None else Uncertainty.none(n)
-        if not isinstance(box, Uncertainty):
-            raise InputError("uncertainty", f"expected an Uncertainty, got {type(box).__name__}")
+        box = self.checked_box(n)
         object.__setattr__(self, "uncertainty", box)
         # the box's rows, computed once per problem: the kernel, the checks and the recordings use them
         rows = backend.box_rows(box, self.arm)
@@ -233,17 +225,6 @@ class Problem:
         return (4 if self.shape_free else 2) * self.n
 
     @property
-    def n(self) -> int:
-        """The number of joints."""
-        return self.arm.n
-
-    @property
-    def box_rows(self):
-        """The box's rows for the arm's back end (workcycle.optimizer.arm.backend.box_rows),
-        computed once per problem."""
-        return self._box_rows
-
-    @property
     def x_names(self) -> tuple[str, ...]:
         """The names of x's entries (:func:`workcycle.optimizer.base.names.x_names`)."""
         return x_names(self.n, self.shape_free)
@@ -257,21 +238,6 @@ class Problem:
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the constraints, in the order of Evaluation.sigma."""
         return self._names
-
-    @property
-    def path(self) -> np.ndarray:
-        """(n,) signed joint paths s_i = φ_i(B) − φ_i(A) [rad], eq. (4)."""
-        return self.q_end - self.q_start
-
-    @property
-    def effective_torque_limit(self) -> np.ndarray:
-        """(n,) the limits the search must respect, (1 − reserve)·M_max [N·m]."""
-        return self.torque_limit * (1.0 - self.torque_reserve)
-
-    @property
-    def horizon(self) -> float:
-        """Latest time integrated [s]: twice the cycle-time cap."""
-        return 2.0 * self.cycle_cap
 
     def shape_of(self, x) -> tuple[np.ndarray, np.ndarray]:
         """t_a and t_z of decision vectors: (p, n) each [s]."""

@@ -33,6 +33,7 @@ from workcycle.optimizer.base.names import spline_constraint_names
 from workcycle.optimizer.base.values import per_joint
 from workcycle.optimizer.motion import spline
 from workcycle.optimizer.motion.profile import Timing
+from workcycle.optimizer.problem.limits import CycleLimits
 from workcycle.optimizer.problem.objective import REFINE_MARGIN, TORQUE_ROUNDOFF, Evaluation
 
 __all__ = ["SplineProblem"]
@@ -45,7 +46,7 @@ _T_FLOOR = 1e-3
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class SplineProblem:
+class SplineProblem(CycleLimits):
     """A work-cycle problem whose every joint follows the spline; fields as Problem's, plus:
 
     Attributes:
@@ -77,24 +78,12 @@ class SplineProblem:
             object.__setattr__(self, name, per_joint(name, getattr(self, name), n, **kw))
         object.__setattr__(self, "knots", spline.check_knots(self.knots))
         object.__setattr__(self, "margin", spline.check_margin(self.margin))
-        if not (math.isfinite(self.cycle_cap) and self.cycle_cap > 0):
-            raise InputError("cycle_cap", "must be a positive number of seconds")
-        if not (math.isfinite(self.dt) and 0 < self.dt <= self.cycle_cap):
-            raise InputError("dt", "must be positive and not longer than the cycle-time cap")
-        if not (math.isfinite(self.torque_reserve) and 0 <= self.torque_reserve < 1):
-            raise InputError("torque_reserve", "must be a fraction in [0, 1)")
-        box = self.uncertainty if self.uncertainty is not None else Uncertainty.none(n)
-        if not isinstance(box, Uncertainty):
-            raise InputError("uncertainty", f"expected an Uncertainty, got {type(box).__name__}")
+        box = self.checked_box(n)
         object.__setattr__(self, "uncertainty", box)
         object.__setattr__(self, "_box_rows", backend.box_rows(box, self.arm))
 
     # -- what every problem offers --------------------------------------------------------------
     shape_free = False
-
-    @property
-    def n(self) -> int:
-        return self.arm.n
 
     @property
     def motion(self) -> tuple[str, ...]:
@@ -112,25 +101,6 @@ class SplineProblem:
     @property
     def constraint_names(self) -> tuple[str, ...]:
         return spline_constraint_names(self.n)
-
-    @property
-    def path(self) -> np.ndarray:
-        """(n,) s_i = φ_i(B) − φ_i(A) [rad]."""
-        return self.q_end - self.q_start
-
-    @property
-    def box_rows(self):
-        return self._box_rows
-
-    @property
-    def effective_torque_limit(self) -> np.ndarray:
-        """(n,) (1 − reserve)·M_max [N·m]."""
-        return self.torque_limit * (1.0 - self.torque_reserve)
-
-    @property
-    def horizon(self) -> float:
-        """Latest time integrated [s]: twice the cycle-time cap."""
-        return 2.0 * self.cycle_cap
 
     @property
     def joint_box(self) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,64 @@
+"""What every cycle problem has, whatever its motion (:class:`~workcycle.optimizer.problem.objective.Problem`,
+:class:`~workcycle.optimizer.problem.spline_problem.SplineProblem`): the checks of its cycle-time
+cap, sampling step, torque reserve and box of plants, and the quantities derived from them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from workcycle.optimizer.arm.uncertainty import Uncertainty
+from workcycle.optimizer.base.errors import InputError
+
+__all__ = ["CycleLimits"]
+
+
+class CycleLimits:
+    """A mixin of a frozen problem dataclass with the fields arm, q_start, q_end, torque_limit,
+    cycle_cap, dt, torque_reserve and uncertainty; its ``__post_init__`` calls
+    :meth:`checked_box` and stores the box's rows as ``_box_rows``."""
+
+    def checked_box(self, n: int) -> Uncertainty:
+        """Check cycle_cap, dt and torque_reserve and return the box of plants (the empty one of
+        n joints when uncertainty is None).
+
+        Raises:
+          InputError: naming the field.
+        """
+        if not (math.isfinite(self.cycle_cap) and self.cycle_cap > 0):
+            raise InputError("cycle_cap", "must be a positive number of seconds")
+        if not (math.isfinite(self.dt) and 0 < self.dt <= self.cycle_cap):
+            raise InputError("dt", "must be positive and not longer than the cycle-time cap")
+        if not (math.isfinite(self.torque_reserve) and 0 <= self.torque_reserve < 1):
+            raise InputError("torque_reserve", "must be a fraction in [0, 1)")
+        box = self.uncertainty if self.uncertainty is not None else Uncertainty.none(n)
+        if not isinstance(box, Uncertainty):
+            raise InputError("uncertainty", f"expected an Uncertainty, got {type(box).__name__}")
+        return box
+
+    @property
+    def n(self) -> int:
+        """The number of joints."""
+        return self.arm.n
+
+    @property
+    def box_rows(self):
+        """The box's rows for the arm's back end (workcycle.optimizer.arm.backend.box_rows),
+        computed once per problem."""
+        return self._box_rows
+
+    @property
+    def path(self) -> np.ndarray:
+        """(n,) signed joint paths s_i = φ_i(B) − φ_i(A) [rad], eq. (4)."""
+        return self.q_end - self.q_start
+
+    @property
+    def effective_torque_limit(self) -> np.ndarray:
+        """(n,) the limits the search must respect, (1 − reserve)·M_max [N·m]."""
+        return self.torque_limit * (1.0 - self.torque_reserve)
+
+    @property
+    def horizon(self) -> float:
+        """Latest time integrated [s]: twice the cycle-time cap."""
+        return 2.0 * self.cycle_cap
