@@ -16,7 +16,7 @@ __all__ = ["CycleLimits"]
 
 class CycleLimits:
     """A mixin of a frozen problem dataclass with the fields arm, q_start, q_end, torque_limit,
-    cycle_cap, dt, torque_reserve and uncertainty; its ``__post_init__`` calls
+    cycle_cap, dt, torque_reserve and uncertainty and a property dim; its ``__post_init__`` calls
     :meth:`checked_box` and stores the box's rows as ``_box_rows``."""
 
     def checked_box(self, n: int) -> Uncertainty:
@@ -36,6 +36,22 @@ class CycleLimits:
         if not isinstance(box, Uncertainty):
             raise InputError("uncertainty", f"expected an Uncertainty, got {type(box).__name__}")
         return box
+
+    def checked_swarm(self, x) -> np.ndarray:
+        """Decision vectors x, (p, d) or (d,), as a (p, d) float array (d: the problem's dim).
+
+        Raises:
+          InputError: "x", of another shape or not finite.
+        """
+        x = np.asarray(x, dtype=float)
+        d = self.dim
+        if x.ndim == 1:
+            x = x[None, :]
+        if x.ndim != 2 or x.shape[1] != d:
+            raise InputError("x", f"expected shape (n, {d}) or ({d},), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise InputError("x", "values must be finite")
+        return x
 
     @property
     def n(self) -> int:

@@ -294,14 +294,7 @@ class Problem(CycleLimits):
         Returns:
           The Evaluation, with a leading axis of p (1 for a single x).
         """
-        x = np.asarray(x, dtype=float)
-        d = self.dim
-        if x.ndim == 1:
-            x = x[None, :]
-        if x.ndim != 2 or x.shape[1] != d:
-            raise InputError("x", f"expected shape (n, {d}) or ({d},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise InputError("x", "values must be finite")
+        x = self.checked_swarm(x)
         p_count, nj = x.shape[0], self.n
         x = np.ascontiguousarray(x)
         lim = self.effective_torque_limit

@@ -212,14 +212,7 @@ class SplineProblem(CycleLimits):
 
     def evaluate(self, x, refine: str = "near-limit") -> Evaluation:
         """Evaluate a swarm: x (p, d) or (d,); refine as Problem.evaluate's. Returns the Evaluation."""
-        x = np.asarray(x, dtype=float)
-        d = self.dim
-        if x.ndim == 1:
-            x = x[None, :]
-        if x.ndim != 2 or x.shape[1] != d:
-            raise InputError("x", f"expected shape (n, {d}) or ({d},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise InputError("x", "values must be finite")
+        x = self.checked_swarm(x)
         if refine not in ("near-limit", "all"):
             raise InputError("refine", f"expected 'near-limit' or 'all', got {refine!r}")
         p, n = x.shape[0], self.n
