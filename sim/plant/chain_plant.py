@@ -24,9 +24,9 @@ import numpy as np
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
-from workcycle.sim.plant.chain_mjcf import Request, Robot, driven_model, driven_robot, same_robot
+from workcycle.sim.plant.chain_mjcf import Request, Robot, driven_model, driven_robot, read_robot, same_robot
 
-__all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature"]
+__all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature", "read_robot_cached"]
 
 #: The integrators a plant may use, by the names a scenario gives.
 INTEGRATORS = {
@@ -59,6 +59,20 @@ def mjcf_signature(path: str | Path, source: str = "robot.mjcf") -> tuple:
         else:
             out.append((str(p), st.st_size, st.st_mtime_ns))
     return tuple(out)
+
+
+def read_robot_cached(path: str | Path, request: Request) -> Robot:
+    """:func:`workcycle.sim.plant.chain_mjcf.read_robot`, read once per content of the robot's files
+    (:func:`mjcf_signature`) and request: a replay asks for its plant's robot several times, and a
+    box of plants for the same one on every plant. The Robot returned is shared (it is frozen, its
+    arrays read-only)."""
+    return _read(str(path), request, mjcf_signature(path))
+
+
+@functools.lru_cache(maxsize=_MODEL_CACHE)
+def _read(path: str, request: Request, signature: tuple) -> Robot:
+    """read_robot of a checked path (signature: the files' content, the cache key only)."""
+    return read_robot(path, request)
 
 
 def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrator: str = "rk4",

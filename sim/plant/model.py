@@ -23,8 +23,8 @@ from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
-from workcycle.sim.plant.chain_mjcf import Request, read_robot
-from workcycle.sim.plant.chain_plant import INTEGRATORS, build_chain_model
+from workcycle.sim.plant.chain_mjcf import Request
+from workcycle.sim.plant.chain_plant import INTEGRATORS, build_chain_model, read_robot_cached
 from workcycle.sim.plant.mjcf import (
     ACTUATORS,
     ARM_XML,
@@ -82,7 +82,7 @@ class Plant:
 
     def robot(self):
         """A chain's robot, read from its file (:func:`workcycle.sim.plant.chain_mjcf.read_robot`)."""
-        return read_robot(self.mjcf, Request.of(self.site, self.offset, self.lock, self.limits))
+        return read_robot_cached(self.mjcf, Request.of(self.site, self.offset, self.lock, self.limits))
 
     def __post_init__(self) -> None:
         for name in ("damping", "frictionloss", "armature", "mass_scale"):
@@ -113,7 +113,7 @@ class Plant:
         """The MuJoCo model of this plant (see :func:`build_model`; a chain's torque limits are
         its motors', which torque_limit must equal)."""
         if isinstance(self.arm, Chain):
-            robot = read_robot(self.mjcf, Request.of(self.site, self.offset, self.lock, torque_limit))
+            robot = read_robot_cached(self.mjcf, Request.of(self.site, self.offset, self.lock, torque_limit))
             if not np.array_equal(np.asarray(torque_limit, dtype=float), robot.torque_limit):
                 raise InputError("torque_limit", f"{fmt_numbers(torque_limit)} differs from the motors' "
                                  f"{fmt_numbers(robot.torque_limit)}")
