@@ -43,13 +43,7 @@ pareto_job = lazy("workcycle.sim.jobs.pareto")
 pipeline = lazy("workcycle.sim.jobs.pipeline")
 text = lazy("workcycle.sim.outputs.text")
 verdicts = lazy("workcycle.sim.outputs.verdicts")
-
-
-def dumps(obj) -> str:
-    """:func:`workcycle.sim.outputs.jsonio.dumps`, loaded when first called."""
-    from workcycle.sim.outputs.jsonio import dumps
-
-    return dumps(obj)
+jsonio = lazy("workcycle.sim.outputs.jsonio")
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 2, 3, 70, 130
 
@@ -101,7 +95,7 @@ def cmd_scenarios(args) -> int:
     rows = [{"name": name, "description": jobs.load_scenario(path).description, "path": path}
             for name, path in shipped_scenarios().items()]
     if args.json:
-        print(dumps(rows))
+        print(jsonio.dumps(rows))
     else:
         width = max(len(r["name"]) for r in rows)
         for r in rows:
@@ -115,7 +109,7 @@ def cmd_evaluate(args) -> int:
     x = jobs.parse_x(args.x, sc.problem.x_names)
     _ready(sc)
     r = jobs.evaluation_report(sc, x)
-    print(dumps(r) if args.json else text.format_evaluation(sc, r))
+    print(jsonio.dumps(r) if args.json else text.format_evaluation(sc, r))
     return EXIT_OK
 
 
@@ -127,7 +121,7 @@ def cmd_optimize(args) -> int:
     res, elapsed = jobs.run_search(sc, seed, algorithm, args.particles, args.iterations,
                                    progress=not args.json and sys.stderr.isatty())
     rep = jobs.optimization_report(sc, res, seed, elapsed)
-    print(dumps(rep) if args.json else text.format_optimization(sc, rep))
+    print(jsonio.dumps(rep) if args.json else text.format_optimization(sc, rep))
     return EXIT_OK if rep["feasible"] else EXIT_FAIL
 
 
@@ -170,7 +164,7 @@ def cmd_regress(args) -> int:
     r = regress(sc, x, samples=args.samples, seed=args.seed, tolerance=args.tolerance,
                 mass_tolerance=args.mass_tolerance, relative_tolerance=args.relative_tolerance)
     verdicts.write("regress", r.to_dict(), sc.name, junit=args.junit, summary=args.summary)
-    print(dumps(r.to_dict()) if args.json else format_regression(r))
+    print(jsonio.dumps(r.to_dict()) if args.json else format_regression(r))
     return EXIT_OK if r.passed else EXIT_FAIL
 
 
@@ -198,7 +192,7 @@ def cmd_validate(args) -> int:
         out["perturbed"] = rb.to_dict()
     verdicts.write("validate", out, sc.name, junit=args.junit, summary=args.summary)
     if args.json:
-        print(dumps(out))
+        print(jsonio.dumps(out))
     else:
         print(format_validation(report, text.title(sc)))
         if rb is not None:
@@ -221,7 +215,7 @@ def cmd_run(args) -> int:
     r = pipeline.run(sc, seed, out, algorithm=args.algorithm, plots=args.plots,
                      progress=not args.json and sys.stderr.isatty(), say=_say)
     verdicts.write("run", r.document, sc.name, junit=args.junit, summary=args.summary)
-    print(dumps(r.document) if args.json else text.format_run(sc, r))
+    print(jsonio.dumps(r.document) if args.json else text.format_run(sc, r))
     return EXIT_OK if r.chosen is not None else EXIT_FAIL
 
 
@@ -230,7 +224,7 @@ def cmd_pareto(args) -> int:
     beside = None if args.beside is None else lazy("workcycle.sim.outputs.front_beside").read_beside(args.beside)
     r = pareto_job.run(sc, seed, out, points=args.points, plots=args.plots,
                        progress=not args.json and sys.stderr.isatty(), say=_say, beside=beside)
-    print(dumps(r.document) if args.json else text.format_front(sc, r))
+    print(jsonio.dumps(r.document) if args.json else text.format_front(sc, r))
     return EXIT_OK if r.passed else EXIT_FAIL
 
 
@@ -376,6 +370,13 @@ def _terminate(signum, frame):
     os._exit(128 + signum)
 
 
+def _interrupted() -> int:
+    """Ctrl-C: one line, and no staging folder left (even one made just before the interrupt)."""
+    remove_staging()
+    print("workcycle: interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _terminate)
     parser = build_parser()
@@ -390,8 +391,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"workcycle: error: {_flag(args, e.field)}: {e.reason}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("workcycle: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted()
     except BrokenPipeError:  # the reader went away (e.g. `| head`)
         sys.stderr.close()
         return EXIT_OK
@@ -405,8 +405,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_ENVIRONMENT
     except Exception as e:
         if caused_by_interrupt(e):
-            print("workcycle: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            return _interrupted()
         # a bug: never reported as bad input
         traceback.print_exc()
         print("workcycle: internal error: the traceback above is a bug; please report it",
