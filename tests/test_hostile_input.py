@@ -493,11 +493,11 @@ FLAG_FIELDS = {
     "--perturb-payload": "uncertainty.payload", "--perturb-damping": "uncertainty.damping",
     "--perturb-friction": "uncertainty.friction", "--perturb-armature": "uncertainty.armature",
     "--points": None, "--samples": None, "--tolerance": None, "--mass-tolerance": None,
-    "--relative-tolerance": None, "--workers": None,
+    "--relative-tolerance": None, "--workers": None, "--rate": None,
 }
 #: The options that take text, not a number.
 TEXT_OPTIONS = {"--x", "--result", "--out", "--algorithm", "--feedforward", "--scheduler", "--beside", "--junit",
-                "--summary"}
+                "--summary", "--trajectory", "--format"}
 
 
 def _numeric_options():

@@ -31,9 +31,9 @@ from workcycle.optimizer.search.pareto import POINTS
 from workcycle.sim.analysis.robustness import PAYLOAD_SHARE, PerturbationRanges
 from workcycle.sim.analysis.tolerances import MASS_TOLERANCE, RELATIVE_TOLERANCE, TORQUE_TOLERANCE
 from workcycle.sim.app import help as helptext
-from workcycle.sim.app import sweep_command
+from workcycle.sim.app import sweep_command, trajectory_command
 from workcycle.sim.app.entry import caused_by_interrupt
-from workcycle.sim.app.flags import add_verdict_flags, field_type, number
+from workcycle.sim.app.flags import UsageError, add_verdict_flags, field_type, flag_of, number
 from workcycle.sim.app.help import X_UNITS
 from workcycle.sim.app.lazy import lazy
 from workcycle.sim.outputs.rundir import OutputError, remove_staging
@@ -54,24 +54,9 @@ RESULT_HELP = ('JSON file with a key "x": a run\'s result.json (its folder\'s sc
                "scenario), or the output of optimize --json")
 
 
-class UsageError(Exception):
-    """Bad input from the command line itself (argparse); the message is one line."""
-
-
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2
         raise UsageError(message)
-
-
-def _flag(args, field: str) -> str:
-    """The name the user gave a library field on this command line."""
-    if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
-        return "--result"
-    if field in ("x", "result", "out", "points", "plots", "samples", "scheduler", "workers", "junit", "summary"):
-        return "--" + field
-    if field.startswith("ranges."):  # validate's box: --perturb-payload, ...
-        return "--perturb-" + field.removeprefix("ranges.")
-    return field
 
 
 def _say(line: str) -> None:
@@ -173,6 +158,8 @@ def cmd_validate(args) -> int:
     from workcycle.sim.outputs.validation_text import format_robustness, format_validation
     from workcycle.sim.validate.checks import validate
 
+    if args.trajectory is not None:  # an external trajectory instead of a cycle x
+        return EXIT_OK if trajectory_command.validate(args) else EXIT_FAIL
     verdicts.check_paths(junit=args.junit, summary=args.summary)  # before any work: nothing written on bad input
     sc = _result_scenario(args)
     x = _x_of(args, sc)
@@ -273,6 +260,7 @@ def _add_harness_commands(sub) -> None:
     src = v.add_mutually_exclusive_group(required=True)
     src.add_argument("--x", help=f"the cycle: {X_UNITS}")
     src.add_argument("--result", metavar="FILE", help=RESULT_HELP)
+    trajectory_command.add_source(src)
     v.add_argument("--force", action="store_true",
                    help="replay a --result made for another scenario (its fingerprint differs)")
     v.add_argument("--open-loop", action="store_true", help="feed-forward only, no PD (a diagnostic)")
@@ -355,6 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_harness_commands(sub)
     _add_pareto_command(sub)
     sweep_command.add_parser(sub, lambda lo, hi: number(lo, hi, integer=True), cmd_sweep)
+    trajectory_command.add_export_parser(sub, lambda args: trajectory_command.export(args) or EXIT_OK)
     return p
 
 
@@ -388,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"workcycle: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except InputError as e:
-        print(f"workcycle: error: {_flag(args, e.field)}: {e.reason}", file=sys.stderr)
+        print(f"workcycle: error: {flag_of(args, e.field)}: {e.reason}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return _interrupted()

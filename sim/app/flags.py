@@ -1,5 +1,6 @@
-"""The command line's numeric argparse types: a flag takes the finite bounds of the scenario field
-it stands for (:data:`workcycle.optimizer.config.schema.FIELDS`), or stated ones.
+"""The command line's flags: the numeric argparse types (a flag takes the finite bounds of the
+scenario field it stands for, :data:`workcycle.optimizer.config.schema.FIELDS`, or stated ones), the
+flag a library field was given by (:func:`flag_of`), and the error of a bad command line.
 """
 
 from __future__ import annotations
@@ -9,7 +10,26 @@ import math
 
 from workcycle.optimizer.config.schema import FIELDS
 
-__all__ = ["field_type", "number"]
+__all__ = ["NAMED_FLAGS", "UsageError", "add_verdict_flags", "field_type", "flag_of", "number"]
+
+#: The library fields (arguments of the jobs) that a command line gives as the flag of the same name.
+NAMED_FLAGS = frozenset({"x", "result", "out", "points", "plots", "samples", "scheduler", "workers", "junit",
+                         "summary", "trajectory", "rate", "format"})
+
+
+class UsageError(Exception):
+    """Bad input from the command line itself (argparse); the message is one line."""
+
+
+def flag_of(args, field: str) -> str:
+    """The name the user gave a library field on this command line (args: the parsed ones, or None)."""
+    if field == "x" and getattr(args, "x", None) is None and getattr(args, "result", None) is not None:
+        return "--result"
+    if field in NAMED_FLAGS:
+        return "--" + field
+    if field.startswith("ranges."):  # validate's box: --perturb-payload, ...
+        return "--perturb-" + field.removeprefix("ranges.")
+    return field
 
 
 def number(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False, field: str | None = None):

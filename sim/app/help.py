@@ -80,9 +80,18 @@ COMMANDS = {
                  "[validation] thresholds: warnings, the torque the plant needs [N·m], saturation, "
                  "tracking [rad], the final end-effector error [m], applied against analytic torque, "
                  "contacts. x comes from --x, or from --result: a run's result.json (whose run folder's "
-                 "scenario.toml is used when no SCENARIO is given) or the JSON of optimize --json.",
+                 "scenario.toml is used when no SCENARIO is given) or the JSON of optimize --json. Or, "
+                 "with --trajectory, an external joint trajectory (CSV or Parquet: t, q1..qn, optionally "
+                 "q̇ and q̈), interpolated to the plant's step, its feed-forward from mj_inverse.",
                  "  0   the cycle passes (and, with --perturb, so does every perturbed plant)\n"
                  "  1   it fails"),
+    "export": ("Sample the chosen cycle of RUN_FOLDER (a run folder of `workcycle run`) at --rate from "
+               "t = 0 to the first sample at or after t_k, and write t [s], q1..qn [rad], qd1..qdn "
+               "[rad/s], qdd1..qddn [rad/s²] and the analytic torque tau1..taun [N·m] as CSV or Parquet. "
+               "The run folder is never changed: the file goes to --out, by default "
+               "<run folder's name>-<rate>hz.<format> in the current folder; an existing file is never "
+               "overwritten, and the file is written whole or not at all.",
+               "  0   written"),
     "regress": ("Compare the analytic model with MuJoCo's dynamics along a cycle's planned trajectory "
                 "and on random states: the torque (mj_inverse), the bias and gravity forces [N·m] and "
                 "the mass matrix (mj_fullM) [kg·m²], per joint, absolute and relative. The cycle is "

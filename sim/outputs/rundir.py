@@ -99,7 +99,7 @@ def verify_folder(folder: Path) -> None:
 #: The packages whose versions every result records.
 _PACKAGES = ("numpy", "mujoco", "rerun-sdk", "numba", "workcycle")
 
-#: Staging folders of this process not yet published; a termination signal removes them.
+#: Staging folders (and files) of this process not yet published; a termination signal removes them.
 STAGING: set[Path] = set()
 
 
@@ -157,9 +157,13 @@ def remove_orphans(out: Path) -> list[Path]:
 
 
 def remove_staging() -> None:
-    """Remove every staging folder of this process (on a termination signal)."""
+    """Remove every staging folder (or file: a trajectory being written) of this process (on a
+    termination signal)."""
     for tmp in list(STAGING):
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp.is_dir():
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            tmp.unlink(missing_ok=True)
         STAGING.discard(tmp)
 
 

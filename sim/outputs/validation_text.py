@@ -25,9 +25,10 @@ def format_validation(r: ValidationReport, title: str = "") -> str:
     lines = []
     if title:
         lines.append(title)
+    cycle = (f"x = {', '.join(entry_text(v, 'g') for v in r.x)} ({x_form(n, len(r.x) == 4 * n)} [rad/s, s])"
+             if r.x.size else "external trajectory")  # no x: validate --trajectory
     lines += [
-        (f"x = {', '.join(entry_text(v, 'g') for v in r.x)} ({x_form(n, len(r.x) == 4 * n)} [rad/s, s])   "
-         f"t_k = {r.cycle_time:.4f} s   "
+        (f"{cycle}   t_k = {r.cycle_time:.4f} s   "
         f"step {r.settings.timestep * 1e3:g} ms (RK4)   {mode}   {plant} (payload {r.plant.arm.payload:g} kg)"),
         "joint   max tracking [rad]   peak required / limit [N·m]   peak commanded [N·m]",
     ]

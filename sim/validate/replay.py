@@ -59,7 +59,8 @@ from workcycle.optimizer.scenario.placement import to_world
 from workcycle.sim.plant.model import Plant, mujoco_inverse
 from workcycle.sim.plant.placement import place
 
-__all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay"]
+__all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay", "simulate",
+           "step_times"]
 
 # A cycle end t_k that falls on a step time up to this round-off [steps] is not given one extra step.
 _GRID_ROUNDOFF = 1e-9
@@ -107,7 +108,8 @@ class Replay:
     last sample's torques are those the controller would command next).
 
     Attributes:
-      x: (d,) the decision vector, d = 2J or 4J with a free shape [rad/s, s].
+      x: (d,) the decision vector, d = 2J or 4J with a free shape [rad/s, s]; (0,) for an external
+        trajectory (:mod:`workcycle.sim.validate.reference`).
       time: (n,) step times j·timestep [s].
       cycle_time: t_k [s].  end_index: first sample at or after t_k.
       timestep: [s].  open_loop: feed-forward only.  plant: the simulated robot.
@@ -185,8 +187,13 @@ def plan_times(scenario: Scenario, x) -> tuple[np.ndarray, int]:
     if end > pr.horizon:
         raise InputError("x", f"the cycle lasts {end:.4g} s, beyond the replay horizon of {pr.horizon:g} s "
                          f"(twice the cycle-time cap)")
-    dt = scenario.validation.timestep
-    end_index = max(math.ceil(tk / dt - _GRID_ROUNDOFF), 0)
+    return step_times(tk, end, scenario.validation.timestep)
+
+
+def step_times(cycle_time: float, end: float, dt: float) -> tuple[np.ndarray, int]:
+    """The step times j·dt of a replay from 0 to the first step at or after ``end`` [s], and the
+    index of the first one at or after ``cycle_time`` [s] (see :func:`plan_times`)."""
+    end_index = max(math.ceil(cycle_time / dt - _GRID_ROUNDOFF), 0)
     steps = max(math.ceil(end / dt - _GRID_ROUNDOFF), end_index)
     return np.arange(steps + 1) * dt, end_index
 
@@ -260,9 +267,22 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
       InputError: x cannot be replayed (see :func:`plan_times`), or feedforward is not one of
         FEEDFORWARD.
     """
-    pr, vs = scenario.problem, scenario.validation
     x = np.array(x, dtype=float)
-    p = plan(scenario, x, feedforward)
+    return simulate(scenario, plan(scenario, x, feedforward), x=x,
+                    cycle_time=float(scenario.problem.timing(x[None]).cycle_time[0]), open_loop=open_loop,
+                    plant=plant)
+
+
+def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bool = False,
+             plant: Plant | None = None) -> Replay:
+    """Simulate the plan p (of x, :func:`plan`, or of an external trajectory,
+    :func:`workcycle.sim.validate.reference.reference_plan`) under torque control; see :func:`replay`.
+
+    Args:
+      x: (d,) the decision vector p is the plan of; (0,) for an external trajectory.
+      cycle_time: t_k, the end of the motion [s].
+    """
+    pr, vs = scenario.problem, scenario.validation
     t, end_index, q_plan, qd_plan, qdd_plan, t_ff, tau_ff = (
         p.time, p.end_index, p.q, p.qd, p.qdd, p.ff_time, p.tau_ff)
     if plant is None:
@@ -313,7 +333,7 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
               "tau_required": tau_required, "ee_sim": ee_sim,
               "ee_plan": to_world(arm.end_effector(q_plan, pr.arm), scenario.base),  # in the world, as ee_sim
               "torque_limit": limit, "x": x}
-    return Replay(cycle_time=float(pr.timing(x[None]).cycle_time[0]),
+    return Replay(cycle_time=cycle_time,
                   end_index=end_index, timestep=dt, open_loop=open_loop, plant=plant,
                   warnings=warnings, warning_messages=messages, contacts=contacts, finite=finite,
                   **{k: readonly(v) for k, v in arrays.items()})

@@ -25,7 +25,7 @@ from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.sim.plant.mjcf import fmt_numbers
 from workcycle.sim.plant.model import Plant
 
-__all__ = ["RANGE_TOLERANCE", "SEGMENT_SAMPLES", "check_task", "contacts_at"]
+__all__ = ["RANGE_TOLERANCE", "SEGMENT_SAMPLES", "check_task", "contacts_at", "joint_ranges"]
 
 #: How far a point's joint may lie beyond its range [rad]: round-off of a range given in degrees
 #: and converted, or of angles typed with many digits (1e-9 rad is far below any useful margin).
@@ -52,12 +52,21 @@ def contacts_at(model: mujoco.MjModel, q) -> list[tuple[str, str, float]]:
     return sorted(named, key=lambda p: -p[2])
 
 
-def _check_ranges(model: mujoco.MjModel, field: str, q: np.ndarray) -> None:
+def joint_ranges(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """(nq,) the lower and upper ends of each joint coordinate's range [rad], -inf and +inf for a
+    joint without ``limited`` (the plant's joints are hinges, one coordinate each)."""
+    lo, hi = np.full(model.nq, -np.inf), np.full(model.nq, np.inf)
     for j in range(model.njnt):
-        if not model.jnt_limited[j]:
-            continue
-        lo, hi = (float(v) for v in model.jnt_range[j])
-        value = float(q[int(model.jnt_qposadr[j])])
+        if model.jnt_limited[j]:
+            lo[model.jnt_qposadr[j]], hi[model.jnt_qposadr[j]] = (float(v) for v in model.jnt_range[j])
+    return lo, hi
+
+
+def _check_ranges(model: mujoco.MjModel, field: str, q: np.ndarray) -> None:
+    los, his = joint_ranges(model)
+    for j in range(model.njnt):
+        a = int(model.jnt_qposadr[j])
+        lo, hi, value = float(los[a]), float(his[a]), float(q[a])
         if not lo - RANGE_TOLERANCE <= value <= hi + RANGE_TOLERANCE:
             name = model.joint(j).name or f"#{j}"
             raise InputError(f"{field}.joints", f"joint {j + 1} ({name!r}) is at {value:g} rad, outside its range "
