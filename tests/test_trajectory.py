@@ -150,9 +150,11 @@ def test_a_ruckig_trajectory_validates(cli, tmp_path):
     path = _csv(tmp_path / "ruckig.csv", {"t": t, **{f"q{j + 1}": q[:, j] for j in range(3)},
                                           **{f"qd{j + 1}": qd[:, j] for j in range(3)},
                                           **{f"qdd{j + 1}": qdd[:, j] for j in range(3)}})
-    code, out, err = cli("validate", "--trajectory", path, "--json")
+    code, out, err = cli("validate", "--trajectory", path, "--json", "--junit", tmp_path / "v.xml")
     report = json.loads(out)
     assert code == 0 and report["passed"], report["reasons"]
+    junit = (tmp_path / "v.xml").read_text(encoding="utf-8")
+    assert junit.count("<testcase") == len(report["checks"]) and "<failure" not in junit
     info = report["trajectory"]
     assert info["samples"] == len(t) and info["duration"] == pytest.approx(t[-1], abs=1e-12)
     assert info["replay_steps"] == math.ceil(t[-1] / 0.001 - 1e-9)
@@ -194,6 +196,9 @@ BAD_CSV = {
     "a gap": (_with(lambda c: c["t"].__setitem__(slice(3, None), c["t"][3:] + 0.2)),
               f" line 5, column t: a gap of 0.21 s after 0.02 s, more than {MAX_GAP:g} s between samples (are samples "
               "missing?)"),
+    "two samples of one instant": (_with(lambda c: c["t"].__setitem__(slice(2, None), c["t"][2:] - 0.01 + 1e-9)),
+                                   " line 4, column t: 0.010000001 s is 1e-09 s after the sample before it, less "
+                                   "than 1e-06 s between samples"),
     "a NaN": (_with(lambda c: c["q2"].__setitem__(2, np.nan)), " line 4, column q2: nan is not finite"),
     "a column too few": ({k: v for k, v in _good().items() if k != "q3"},
                          ": no column 'q3': the scenario's arm has 3 joints, so q1..q3 are all needed (3 columns "
@@ -296,3 +301,15 @@ def test_bad_export_arguments_are_one_line_and_exit_2(argv, message, cli, tmp_pa
     code, out, err = cli(*argv)
     assert (code, out, err) == (2, "", f"workcycle: error: {message}\n")
     assert _listing(tmp_path) == set()
+
+
+def test_a_termination_removes_a_trajectory_file_being_written(tmp_path):
+    """SIGTERM's handler (remove_staging) removes the hidden file export writes before its rename."""
+    from workcycle.sim.outputs.rundir import STAGING, remove_staging
+
+    staged, folder = tmp_path / ".tmp-a.csv-p1-00000000", tmp_path / ".tmp-run-p1-00000000"
+    staged.write_text("t,q1\n", encoding="utf-8")
+    folder.mkdir()
+    STAGING.update({staged, folder})
+    remove_staging()
+    assert _listing(tmp_path) == set() and not STAGING & {staged, folder}

@@ -5,12 +5,11 @@ the replay follows it as given and takes the torque from the plant itself:
 
 * **Checks.** :func:`reference` takes the samples t (m,), q (m, n) and, where given, q̇ and q̈. t
   must increase strictly (from any start: the replay starts at the first sample, its time 0),
-  with no step longer than :data:`~workcycle.sim.validate.bounds.MAX_GAP`; the whole must fit in
-  :data:`~workcycle.sim.validate.bounds.MAX_STEPS` replay steps;
-  every q must lie in its joint's range (the plant's MJCF, up to
-  :data:`~workcycle.sim.validate.task.RANGE_TOLERANCE`) and every q̇ given within the scenario's
-  ``limits.velocity``. A value that fails raises an InputError naming the sample's place in the
-  file, the column and the reason.
+  with no step shorter than MIN_STEP or longer than MAX_GAP, and the whole must fit in MAX_STEPS
+  replay steps (:mod:`workcycle.sim.validate.bounds`); every q must lie in its joint's range (the
+  plant's MJCF, up to :data:`~workcycle.sim.validate.task.RANGE_TOLERANCE`) and every q̇ given
+  within the scenario's ``limits.velocity``. A value that fails raises an InputError naming the
+  sample's place in the file, the column and the reason.
 * **Between the samples.** The reference at the plant's step times is a piecewise polynomial
   through the samples (SciPy): with q, q̇ and q̈ the quintic Hermite interpolant
   (:func:`quintic_hermite`: q, q̇ and q̈ exact at every sample, q̈ continuous); with q and q̇
@@ -36,7 +35,7 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.sim.plant.model import Plant, mujoco_inverse
 from workcycle.sim.plant.placement import place
-from workcycle.sim.validate.bounds import MAX_GAP, MAX_STEPS, VELOCITY_TOLERANCE
+from workcycle.sim.validate.bounds import MAX_GAP, MAX_STEPS, MIN_STEP, VELOCITY_TOLERANCE
 from workcycle.sim.validate.replay import FEEDFORWARD, Plan, Replay, simulate, step_times
 from workcycle.sim.validate.task import RANGE_TOLERANCE, joint_ranges
 
@@ -123,7 +122,8 @@ def reference(scenario: Scenario, t, q, qd=None, qdd=None, *, where: Callable[[i
       where: sample i's place in its file, as errors name it (default ``sample i+1``).
     Raises:
       InputError: ``field``: a shape that is not the scenario's n joints, a value that is not
-        finite, fewer than 2 samples, times that do not increase or have a step over MAX_GAP,
+        finite, fewer than 2 samples, times that do not increase or have a step under MIN_STEP or
+        over MAX_GAP,
         a trajectory over MAX_STEPS replay steps, a q out of its joint's range or a q̇ over its
         velocity limit.
     """
@@ -149,6 +149,10 @@ def reference(scenario: Scenario, t, q, qd=None, qdd=None, *, where: Callable[[i
         i = int(np.flatnonzero(step <= 0.0)[0]) + 1
         raise InputError(field, f"{where(i)}, column t: {t[i]:.9g} s is not after the sample before it "
                          f"({t[i - 1]:.9g} s): times must increase strictly")
+    if np.any(step < MIN_STEP):
+        i = int(np.flatnonzero(step < MIN_STEP)[0]) + 1
+        raise InputError(field, f"{where(i)}, column t: {t[i]:.9g} s is {step[i - 1]:.3g} s after the sample "
+                         f"before it, less than {MIN_STEP:g} s between samples")
     if np.any(step > MAX_GAP):
         i = int(np.flatnonzero(step > MAX_GAP)[0]) + 1
         raise InputError(field, f"{where(i)}, column t: a gap of {step[i - 1]:.6g} s after {t[i - 1]:.9g} s, "
