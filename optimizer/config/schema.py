@@ -23,6 +23,7 @@ __all__ = [
     "SEED_MAX",
     "Field",
     "check_number",
+    "check_point",
     "check_tables",
     "check_value",
     "default",
@@ -54,7 +55,7 @@ class Field:
     any_arm: the default where the paper's per-joint list does not fit: a number, or DERIVED.
     """
 
-    kind: str  # float, int, bool, str, joints, vec3s, pose, mat33, point, lock, models
+    kind: str  # float, int, bool, str, joints, vec3s, pose, mat33, point, lock, models, tables
     default: Any
     unit: str = ""
     doc: str = ""
@@ -183,6 +184,13 @@ FIELDS: dict[str, dict[str, Field]] = {
         "fail_on_contact": Field("bool", False, doc="fail when the arm touches the floor or itself"),
         "settle_time": Field("float", 0.0, "s", "time simulated after t_k", lo=0, hi=60.0),
     },
+    # A cycle of several moves (workcycle.optimizer.scenario.cycle_fields), in place of [task].
+    "cycle": {
+        "stops": Field("tables", [], doc="the stops in order, each a task point (as task.start) with an optional "
+                       "name, dwell [s], pick [kg of the part taken up on arrival], place (true: the part is "
+                       "released on leaving) and cap [s] on the move that arrives there; 2 to 64 stops"),
+        "closed": Field("bool", False, doc="return from the last stop to the first"),
+    },
     # A box of plants around the nominal one (workcycle.optimizer.arm.uncertainty); all zero is the
     # nominal plant alone, the problem of a scenario without the section.
     "uncertainty": {
@@ -294,7 +302,7 @@ def fit_joints(where: str, value, n: int, given: bool, any_arm=None):
     raise ScenarioError(where, f"expected a scalar or {n} values, one per joint of the arm, got {len(value)}")
 
 
-def _point(where: str, value) -> dict:
+def check_point(where: str, value) -> dict:
     if not isinstance(value, dict):
         raise ScenarioError(where, "expected a table {joints = [...]}, {point = [...], near = [...]} or "
                             "{point = [...], reach, elbow}")
@@ -349,7 +357,11 @@ def check_value(where: str, value, f: Field):
             raise ScenarioError(where, f"expected 3 rows of 3 numbers, got {value!r}")
         return [_numbers(f"{where}[{i}]", row, f, 3) for i, row in enumerate(value)]
     if f.kind == "point":
-        return _point(where, value)
+        return check_point(where, value)
+    if f.kind == "tables":  # a list of tables, each checked by its section's own module
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value) or len(value) > MAX_JOINTS:
+            raise ScenarioError(where, f"expected a list of at most {MAX_JOINTS} tables, got {_short(value)}")
+        return [dict(v) for v in value]
     if f.kind == "lock":
         if not isinstance(value, dict):
             raise ScenarioError(where, f"expected a table {{joint = value, ...}}, got {_short(value)}")

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from workcycle.optimizer.arm import backend
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 
@@ -78,3 +79,19 @@ class CycleLimits:
     def horizon(self) -> float:
         """Latest time integrated [s]: twice the cycle-time cap."""
         return 2.0 * self.cycle_cap
+
+    def torques(self, x, t) -> np.ndarray:
+        """(n_times, n) the analytic inverse dynamics along the plan of one x at times t [N·m]."""
+        return backend.inverse_dynamics(*self.trajectory(x, t), self.arm)
+
+    def payload_at(self, x, t) -> np.ndarray:
+        """(n_times,) what the arm carries at times t [kg]: its payload, all along one move."""
+        return np.full(np.shape(t), float(self.arm.payload))
+
+    def move_rows(self, x) -> list[dict]:
+        """A cycle's report of each of its moves (see CycleProblem.move_rows); none for one move."""
+        return []
+
+    def segments(self, x) -> tuple:
+        """A cycle's dwells and moves (see CycleProblem.segments); none for one move."""
+        return ()

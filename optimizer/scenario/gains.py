@@ -61,7 +61,8 @@ def smallest_inertia(arm, q) -> np.ndarray:
     return 1.0 / inv_diag.max(axis=0)
 
 
-def derive_gains(arm, q_start, q_end, timestep: float, kp=None, kd=None) -> tuple[list[float], list[float]]:
+def derive_gains(arm, q_start, q_end, timestep: float, kp=None, kd=None, *,
+                 more=()) -> tuple[list[float], list[float]]:
     """The PD gains of the module docstring's rule for a task from q_start to q_end (n,) [rad].
 
     Args:
@@ -69,10 +70,11 @@ def derive_gains(arm, q_start, q_end, timestep: float, kp=None, kd=None) -> tupl
       timestep: the controller's (and simulation's) step h [s].
       kp, kd: (n,) gains already given [N·m/rad, N·m·s/rad], kept; None: derived (kd from the kp
         used, critically damped).
+      more: a cycle's further moves, (q_start, q_end) pairs, whose configurations count too.
     Returns:
       kp (n,) [N·m/rad] and kd (n,) [N·m·s/rad], as lists of floats.
     """
-    inertia = smallest_inertia(arm, task_configurations(q_start, q_end))
+    inertia = smallest_inertia(arm, np.concatenate([task_configurations(a, b) for a, b in ((q_start, q_end), *more)]))
     n = inertia.size
     omega = min(OMEGA, STEP_MARGIN / (timestep * np.sqrt(n)))
     kp_out = inertia * omega**2 if kp is None else np.asarray(kp, dtype=float)

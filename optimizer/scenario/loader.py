@@ -30,6 +30,7 @@ from workcycle.optimizer.config.schema import (
 from workcycle.optimizer.config.settings import SearchSettings, UncertaintySettings, ValidationSettings
 from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.scenario.cell import RobotReader, file_options, fit_fields, read_arm, resolve_point
+from workcycle.optimizer.scenario.cycle_fields import check_stops, cycle_problem, cycle_table, is_cycle
 from workcycle.optimizer.scenario.gains import derive_gains
 from workcycle.optimizer.scenario.placement import ORIGIN, is_origin, point_in_base
 from workcycle.optimizer.scenario.spline_fields import is_spline, spline_fields, spline_problem
@@ -246,7 +247,7 @@ def _problem(t: dict, arm: Arm, q_a: np.ndarray, q_b: np.ndarray) -> Problem:
 
 def _resolved(t: dict, q_a: np.ndarray, q_b: np.ndarray, arm: Arm, mjcf: Path | None) -> dict:
     """The complete table of every field's value, top-level keys first, as TOML writes it."""
-    resolved = spline_fields({s: dict(v) for s, v in t.items() if s})
+    resolved = spline_fields({s: dict(v) for s, v in t.items() if s and s != "cycle"})
     resolved.update(t[""])
     resolved["task"] = {"start": {"joints": [float(a) for a in q_a]},
                         "end": {"joints": [float(a) for a in q_b]}}
@@ -316,17 +317,30 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
     site = t["robot"]["site"]
     base = tuple(t["robot"]["base"])  # Cartesian points are the world's: solved in the base frame
     options = file_options(t, given) if mjcf is not None else None
-    q_a, q_b = (resolve_point(f"task.{k}", point_in_base(t["task"][k], base), arm, mjcf, site,
-                              ("task", k) in given, reader, options) for k in ("start", "end"))
-    if np.array_equal(q_a, q_b):
-        raise ScenarioError("task.end", "equals task.start, so there is no motion to optimise")
-    _check_sampling(t)
-    problem = _problem(t, arm, q_a, q_b)
+    if is_cycle(t):
+        stops = check_stops(t["cycle"]["stops"], given)
+        q_stops = [resolve_point(f"cycle.stops[{k}]", point_in_base(s["point"], base), arm, mjcf, site, True,
+                                 reader, options) for k, s in enumerate(stops)]
+        _check_sampling(t)
+        problem = cycle_problem(t, arm, q_stops, stops, _problem)
+        points, legs = {s["name"]: dict(s["point"]) for s in stops}, [(p.q_start, p.q_end) for p in problem.moves]
+    else:
+        q_a, q_b = (resolve_point(f"task.{k}", point_in_base(t["task"][k], base), arm, mjcf, site,
+                                  ("task", k) in given, reader, options) for k in ("start", "end"))
+        if np.array_equal(q_a, q_b):
+            raise ScenarioError("task.end", "equals task.start, so there is no motion to optimise")
+        _check_sampling(t)
+        problem = _problem(t, arm, q_a, q_b)
+        points = {k: dict(t["task"][k]) for k in ("start", "end")}
+        legs = [(q_a, q_b)]
     val = t["validation"]
     if DERIVED in (val["kp"], val["kd"]):  # an arm the paper's gains do not fit
-        val["kp"], val["kd"] = derive_gains(arm, q_a, q_b, val["timestep"],
+        val["kp"], val["kd"] = derive_gains(arm, *legs[0], val["timestep"],
                                             kp=None if val["kp"] == DERIVED else val["kp"],
-                                            kd=None if val["kd"] == DERIVED else val["kd"])
+                                            kd=None if val["kd"] == DERIVED else val["kd"], more=legs[1:])
+    resolved = _resolved(t, *legs[0], arm, mjcf)
+    if is_cycle(t):  # the stops in place of the task
+        resolved = {**{k: v for k, v in resolved.items() if k != "task"}, "cycle": cycle_table(t, stops, q_stops)}
     return Scenario(
         name=t[""]["name"],
         description=t[""]["description"],
@@ -342,8 +356,8 @@ def loads(text: str, source: Path | None = None, reader: RobotReader | None = No
         lock=tuple(t["robot"]["lock"].items()),
         source=source,
         base=base,
-        resolved=_resolved(t, q_a, q_b, arm, mjcf),
-        points={k: dict(t["task"][k]) for k in ("start", "end")},
+        resolved=resolved,
+        points=points,
     )
 
 
@@ -393,6 +407,8 @@ def fingerprint(scenario: Scenario) -> str:
     # Keys sorted, so that the order a file gives its fields in does not matter; robot.mjcf
     # (where the arm's numbers came from) left out, since the numbers themselves are in.
     sections = FINGERPRINT_SECTIONS + (() if scenario.problem.uncertainty.empty else ("uncertainty",))
+    if "cycle" in scenario.resolved:  # a cycle's stops in place of the task
+        sections = tuple(s for s in sections if s != "task") + ("cycle",)
     # (robot.base at the origin is not in the table: a scenario keeps the fingerprint it had
     # before the field existed, and its result files stay valid.)
     table = {s: {k: v for k, v in sorted(scenario.resolved[s].items()) if (s, k) != ("robot", "mjcf")}

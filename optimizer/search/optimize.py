@@ -15,6 +15,7 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.config.schema import defaults
 from workcycle.optimizer.config.settings import SearchSettings
 from workcycle.optimizer.motion.profile import velocity_for_duration
+from workcycle.optimizer.problem.cycle import CycleProblem
 from workcycle.optimizer.problem.objective import Problem
 from workcycle.optimizer.problem.spline_problem import SplineProblem
 from workcycle.optimizer.search.paper_swarm import PaperSettings, paper_pso
@@ -162,6 +163,8 @@ def optimize(problem: Problem, rng: np.random.Generator, algorithm: str = "defau
                 raise InputError("algorithm", "the paper's search moves velocity profiles; a spline's is 'default'")
             return spline_search(problem, rng, over.pop("max_evaluations", search.max_evaluations),
                                  callback, init, over)
+        if algorithm == "paper" and isinstance(problem, CycleProblem):
+            raise InputError("algorithm", "the paper's search is for a single move; a cycle's is 'default'")
         if algorithm == "paper":
             return _paper_search(problem, rng, search, over, callback, init)
         return _default_search(problem, rng, search, over, callback, init)
@@ -196,18 +199,35 @@ def _paper_search(problem: Problem, rng, search: SearchSettings, over: dict, cal
     return paper_pso(evaluate, lo, hi, rng, s, init=start, callback=callback)
 
 
+def _coordinates(problem):
+    """The default search's coordinates z of a problem: the map z -> x and back, the search box,
+    the constraints' units and the synchronised seeds. A cycle's are its moves', side by side
+    (its last constraint, the cycle's time, in units of its cap)."""
+    if not isinstance(problem, CycleProblem):
+        return (slack_map(problem), slack_unmap(problem), *search_box(problem), violation_scale(problem),
+                synchronised_seeds(problem, 10))
+    parts = [_coordinates(p) for p in problem.moves]
+    slices = problem.slices
+
+    def joined(k):
+        return lambda a: np.concatenate([c[k](a[:, s]) for c, s in zip(parts, slices, strict=True)], axis=1)
+
+    return (joined(0), joined(1), np.concatenate([c[2] for c in parts]), np.concatenate([c[3] for c in parts]),
+            np.concatenate([c[4] for c in parts] + [[problem.cycle_cap]]),
+            np.concatenate([c[5] for c in parts], axis=1))
+
+
 def _default_search(problem: Problem, rng, search: SearchSettings, over: dict, callback,
                     init) -> PSOResult:
     """The default search on z = (v, u, [shape]) (see slack_map), the result in x."""
-    to_x = slack_map(problem)
-    lo, hi = search_box(problem)
+    to_x, to_z, lo, hi, scale, seeds = _coordinates(problem)
 
     def evaluate_z(z):
         ev = problem.evaluate(to_x(z))
         return ev.f, ev.sigma
 
     s = DefaultSettings(max_evaluations=search.max_evaluations,
-                        violation_scale=tuple(violation_scale(problem)))
+                        violation_scale=tuple(scale))
     if problem.shape_free:
         s = dataclasses.replace(s, particles=FREE_SHAPE_PARTICLES,
                                 run_evaluations=FREE_SHAPE_RUN_EVALUATIONS)
@@ -222,9 +242,8 @@ def _default_search(problem: Problem, rng, search: SearchSettings, over: dict, c
         return dataclasses.replace(h, best_x=last[key].copy())
 
     cb = None if callback is None else (lambda h: callback(in_x(h)))
-    seeds = synchronised_seeds(problem, 10)
     if init is not None:
-        seeds = np.concatenate([seeds, slack_unmap(problem)(np.atleast_2d(init))])
+        seeds = np.concatenate([seeds, to_z(np.atleast_2d(init))])
     r = default_pso(evaluate_z, lo, hi, rng, dataclasses.replace(s, **over), init=seeds,
                     callback=cb)
     xs = to_x(np.array([h.best_x for h in r.history]))

@@ -21,6 +21,7 @@ from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.names import x_names
 from workcycle.optimizer.scenario import loader as _scenario
+from workcycle.optimizer.scenario.cycle_fields import point_joints
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.optimize import optimize
 from workcycle.sim.validate.task import check_task
@@ -130,9 +131,11 @@ def task_points(sc: Scenario) -> dict:
     (what chose the solution), "site" (3,) the end effector's position at the solved joints [m],
     "error" its distance from the point [m] and "moved" (n,) joints minus near [rad]."""
     out = {}
-    for k, spec in sc.points.items():
-        q = np.array(sc.resolved["task"][k]["joints"], dtype=float)
-        row = {"joints": q}
+    solved = point_joints(sc.resolved)
+    cycle = "cycle" in sc.resolved
+    for i, (k, spec) in enumerate(sc.points.items()):
+        q = solved[k]
+        row = {"joints": q} | ({"label": f"cycle.stops[{i}] ({k})"} if cycle else {})
         if "point" in spec:
             site = arms.end_effector(q, sc.problem.arm)
             row.update({key: spec[key] for key in ("point", "near", "reach", "elbow") if key in spec})
@@ -166,7 +169,7 @@ def evaluation_report(sc: Scenario, x: np.ndarray) -> dict:
         "path": pr.path,
         "duration": tm.duration[0],
         "cruise_time": tm.cruise[0],
-    }
+    } | ({"moves": rows} if (rows := pr.move_rows(x)) else {})
 
 
 def run_search(sc: Scenario, seed: int, algorithm: str, particles=None, iterations=None,
@@ -209,6 +212,7 @@ def optimization_report(sc: Scenario, res, seed: int, elapsed: float) -> dict:
         "feasible": r["feasible"],
         "violations": r["violations"],
         "task": r["task"],
+        **({"moves": r["moves"]} if "moves" in r else {}),
         "evaluations": res.evaluations,
         "iterations": res.iterations,
         "status": res.status.name.lower(),

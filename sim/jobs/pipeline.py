@@ -211,6 +211,7 @@ def _run_in(tmp: Path, sc: Scenario, seed: int, algorithm: str, plots: bool, pro
         "f": chosen.f if chosen else None,
         "cycle_time": chosen.cycle_time if chosen else None,
         "task": search_doc["task"],
+        **({"moves": rows} if chosen and (rows := sc.problem.move_rows(chosen.x)) else {}),
         "validation": shown.report.to_dict() if shown else None,
         "candidates": [c.row() for c in cands],
         "not_replayed": left,

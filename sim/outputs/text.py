@@ -11,6 +11,8 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from workcycle.optimizer.base.names import constraint_unit, entry_text, is_profile
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.pareto import STOP_AFTER_INFEASIBLE
@@ -67,12 +69,31 @@ def task_lines(task: dict) -> list[str]:
                    else f"near {_angles(row['near'])}")
         else:
             how = f"reach {row['reach']:+d}, elbow {row['elbow']:+d}"
-        line = (f"task.{k}: point ({point}) m from {how} -> joints {_angles(row['joints'])} rad"
+        line = (f"{row.get('label', 'task.' + k)}: point ({point}) m from {how} -> joints {_angles(row['joints'])} rad"
                 f" (site {row['error']:.2g} m from the point")
         if "moved" in row:
             j = int(abs(row["moved"]).argmax())
             line += f"; largest change from near: joint {j + 1} by {row['moved'][j]:+.4f} rad"
         out.append(line + ")")
+    return out
+
+
+def move_lines(moves: list[dict], replayed: list[dict] | None = None) -> list[str]:
+    """A cycle's lines per move: its stops, what it carries, when it runs, its cost and torque
+    peaks (moves: the analytic rows of CycleProblem.move_rows), and, when replayed (the rows of
+    the validation's report), its tracking and arrival errors in MuJoCo."""
+    out = []
+    for k, m in enumerate(moves):
+        peaks = ", ".join(f"{p:.2f}" for p in m["peak_torque"])
+        line = (f"  move {m['move']}: {m['from']} -> {m['to']}, {m['payload']:g} kg, t {m['start']:.3f} s + "
+                f"{m['duration']:.3f} s, f {m['f']:.2f}, peak |M| [{peaks}] N·m")
+        if m["dwell"]:
+            line += f"; then {m['dwell']:g} s at {m['to']}, f {m['dwell_f']:.2f}"
+        if replayed:
+            rp = replayed[k]
+            line += (f"; MuJoCo: tracking {float(np.max(rp['max_tracking_error'])):.3g} rad, "
+                     f"arrival {rp['arrival_error']:.3g} m")
+        out.append(line)
     return out
 
 
@@ -92,6 +113,7 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
             f"   {r['peak_torque'][i]:9.4f} / {r['torque_limit'][i]:<8.4g}   {r['P'][i]:10.3f}"
         )
     lines.append(f"f = {r['f']:.3f}   t_k = {r['cycle_time']:.4f} s")
+    lines += move_lines(r.get("moves", []))
     lines.append(verdict_line(r))
     return "\n".join(lines)
 
@@ -107,6 +129,7 @@ def format_optimization(sc: Scenario, rep: dict) -> str:
         *task_lines(rep.get("task", {})),
         "x = " + ",".join(entry_text(a) for a in x) + f"   ({form} [{units}, s])",
         f"f = {rep['f']:.3f}   t_k = {rep['cycle_time']:.4f} s",
+        *move_lines(rep.get("moves", [])),
         "peak |M| / limit [N·m]: " + "   ".join(
             f"M{i + 1} {p:.4f} / {lim:g}"
             for i, (p, lim) in enumerate(zip(rep["peak_torque"], rep["torque_limit"], strict=True))),
@@ -160,6 +183,7 @@ def format_run(sc: Scenario, r) -> str:
         units = "rad/s" if is_profile(sc.problem.x_names) else "rad"
         lines.append("chosen x = " + ",".join(entry_text(a) for a in c.x) + f"   ({form} [{units}, s])")
         lines.append(f"chosen f = {c.f:.2f}, t_k = {c.cycle_time:.3f} s")
+        lines += move_lines(d.get("moves", []), (d["validation"] or {}).get("moves"))
     if d["paper"]:
         p = d["paper"]
         lines.append(f"paper (published): f = {p['f']:.2f}, t_k = {p['cycle_time']:.2f} s; its x* here: "

@@ -26,7 +26,7 @@ from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
 from workcycle.sim.plant.chain_mjcf import Request, Robot, driven_model, driven_robot, read_robot, same_robot
 
-__all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature", "read_robot_cached"]
+__all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature", "payload_body", "read_robot_cached"]
 
 #: The integrators a plant may use, by the names a scenario gives.
 INTEGRATORS = {
@@ -175,6 +175,18 @@ def _compiled(mjcf: str, request: Request, signature: tuple, key: str, payload: 
                          f"MuJoCo compiled mass {float(b.mass[0]):g} kg, inertia {fmt_numbers(b.inertia)} kg·m² "
                          "(check the <compiler> bounds on mass and inertia)")
     return model, robot
+
+
+def payload_body(model: mujoco.MjModel) -> int:
+    """The id of the payload's body in a model of :func:`build_chain_model` (the one named
+    PAYLOAD_BODY with the highest suffix), or -1 where <compiler fusestatic> joined it to the
+    site's body."""
+    found = {}
+    for b in range(model.nbody):
+        name = model.body(b).name
+        if name == PAYLOAD_BODY or (name.startswith(PAYLOAD_BODY + "_") and name[len(PAYLOAD_BODY) + 1:].isdigit()):
+            found[int(name[len(PAYLOAD_BODY) + 1:] or 0)] = b
+    return found[max(found)] if found else -1
 
 
 def _scale_links(spec: mujoco.MjSpec, base: mujoco.MjModel, robot: Robot, scales) -> None:

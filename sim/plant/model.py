@@ -24,7 +24,7 @@ from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
 from workcycle.sim.plant.chain_mjcf import Request
-from workcycle.sim.plant.chain_plant import INTEGRATORS, build_chain_model, read_robot_cached
+from workcycle.sim.plant.chain_plant import INTEGRATORS, build_chain_model, payload_body, read_robot_cached
 from workcycle.sim.plant.mjcf import (
     ACTUATORS,
     ARM_XML,
@@ -123,6 +123,11 @@ class Plant:
         return build_model(self.arm, torque_limit, timestep, damping=self.damping,
                            frictionloss=self.frictionloss, armature=self.armature,
                            mjcf=self.mjcf, **kwargs)
+
+    def payload_body(self, model: mujoco.MjModel) -> int:
+        """The id of the body that holds the payload in a model this plant built (-1: none of its
+        own, its mass joined to the end effector's body)."""
+        return payload_body(model) if isinstance(self.arm, Chain) else model.body(PAYLOAD).id
 
     def drives(self) -> tuple[np.ndarray, np.ndarray]:
         """(n,) the actuator of each joint, in joint order, and (n,) its gear: joint j's torque

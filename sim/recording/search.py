@@ -51,6 +51,7 @@ Candidates:
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -173,6 +174,15 @@ def _log_search_charts(rec, history: list[IterLog], n: int, shape_free: bool, na
     log_chart(rec, "search/chart/spread", [Trace(it, spread, "spread", GREEN)], x_name="iteration",
               y_name="swarm spread [fraction of the box]", log_y=True)
     bx = np.array([np.asarray(h.best_x, dtype=float) for h in history])
+    if names is not None and "." in names[0]:  # a cycle's: m1.v1 … — every move's, coloured by joint
+        joint = [int(re.search(r"(\d+)$", name).group(1)) - 1 for name in names]
+        for key, group, y_name in (("velocities", "v", "best v_i of each move [rad/s]"),
+                                   ("times", "t", "best t_i of each move [s]")):
+            log_chart(rec, f"search/chart/{key}", [Trace(it, bx[:, m], name, joint_color(joint[m]))
+                                                   for m, name in enumerate(names)
+                                                   if re.fullmatch(group + r"\d+", name.split(".")[1])],
+                      x_name="iteration", y_name=y_name)
+        return
     if names is not None and not is_profile(names):  # the spline: its control points, then T
         joint = [int(name[1:].split("_")[0]) - 1 for name in names[:-1]]
         log_chart(rec, "search/chart/velocities", [Trace(it, bx[:, m], names[m], joint_color(joint[m]))

@@ -88,6 +88,10 @@ class CheckResult:
                 "threshold": self.threshold, "joint": self.joint, "time": self.time, "detail": self.detail}
 
 
+#: A segment's bounds are found on the step grid to within this [s] (round-off of their sums).
+_GRID = 1e-9
+
+
 def _first(mask: np.ndarray) -> int | None:
     idx = np.flatnonzero(mask)
     return int(idx[0]) if idx.size else None
@@ -220,6 +224,7 @@ class ValidationReport:
       contacts: contact events.
       settings: the thresholds used.
       replay: the simulated cycle (None when not kept).
+      moves: a cycle's report per move (:func:`move_rows`); empty for a single move.
     """
 
     passed: bool
@@ -241,6 +246,7 @@ class ValidationReport:
     open_loop: bool
     plant: Plant
     replay: Replay | None
+    moves: tuple[dict, ...] = ()
 
     def check(self, which: Check) -> CheckResult:
         return next(c for c in self.checks if c.check is which)
@@ -282,7 +288,7 @@ class ValidationReport:
             "open_loop": self.open_loop,
             "timestep": self.settings.timestep,
             "plant": self.plant.to_dict(),
-        }
+        } | ({"moves": list(self.moves)} if self.moves else {})
 
 
 def assess(r: Replay, settings: ValidationSettings, keep_replay: bool = True,
@@ -313,7 +319,11 @@ def assess(r: Replay, settings: ValidationSettings, keep_replay: bool = True,
         Check.CONTACT: _check_contacts(r, settings.fail_on_contact),
     }
     ordered = tuple(checks[c] for c in Check)
-    reasons = tuple(f"{c.check.label}: {c.detail}" for c in ordered if not c.passed)
+    moves = move_rows(r, final_tol)
+    reasons = tuple(f"{c.check.label}: {c.detail}" for c in ordered if not c.passed) + tuple(
+        f"{Check.FINAL_POSITION.label}: move {m['move']} ends {m['arrival_error']:.3g} m from its stop "
+        f"(limit {final_tol:g} m)"
+        for m in moves if not m["arrived"])
 
     def peak(a):
         return np.abs(a).max(axis=0)
@@ -324,8 +334,29 @@ def assess(r: Replay, settings: ValidationSettings, keep_replay: bool = True,
         peak_commanded_torque=readonly(peak(r.tau_cmd)), peak_applied_torque=readonly(peak(r.tau_applied)),
         torque_limit=r.torque_limit, saturated_steps=saturated, max_saturation_excess=worst,
         warnings=dict(r.warnings), contacts=r.contacts, settings=settings, x=r.x, cycle_time=r.cycle_time,
-        open_loop=r.open_loop, plant=r.plant, replay=r if keep_replay else None,
+        open_loop=r.open_loop, plant=r.plant, replay=r if keep_replay else None, moves=moves,
     )
+
+
+def move_rows(r: Replay, final_tol: float) -> tuple[dict, ...]:
+    """Each move of a cycle's replay (none for one move): its index, start and end [s], what it
+    carries [kg], its largest tracking error (n,) [rad], its peak required and applied torques
+    (n,) [N·m], and its end effector's distance from the plan when it arrives [m], within
+    final_tol or not."""
+    rows = []
+    for s in r.segments:
+        if s.kind != "move":
+            continue
+        a = int(np.searchsorted(r.time, s.start - _GRID, side="left"))
+        b = min(int(np.searchsorted(r.time, s.end - _GRID, side="left")), len(r.time) - 1)
+        window = slice(a, b + 1)
+        err = float(_inf_if_bad(np.linalg.norm(r.ee_sim[b] - r.ee_plan[b])))
+        rows.append({"move": s.index + 1, "start": s.start, "end": s.end, "payload": s.payload,
+                     "max_tracking_error": np.max(_inf_if_bad(np.abs(r.q_sim[window] - r.q_plan[window])), axis=0),
+                     "peak_required_torque": np.abs(r.tau_required[window]).max(axis=0),
+                     "peak_applied_torque": np.abs(r.tau_applied[window]).max(axis=0),
+                     "arrival_error": err, "arrived": err <= final_tol})
+    return tuple(rows)
 
 
 def validate(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None = None,

@@ -56,8 +56,9 @@ from workcycle.optimizer.arm import backend as arm
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.scenario.placement import to_world
-from workcycle.sim.plant.model import Plant, mujoco_inverse
+from workcycle.sim.plant.model import Plant
 from workcycle.sim.plant.placement import place
+from workcycle.sim.validate.loads import carried, load_changes, required_torque, set_load
 
 __all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay"]
 
@@ -126,6 +127,8 @@ class Replay:
         with the detail (DOF, actuator) of its last occurrence.
       contacts: contact events, by first time.
       finite: the simulated state stayed finite.
+      segments: a cycle's dwells and moves, in time order
+        (workcycle.optimizer.problem.cycle.Segment); empty for a single move.
     """
 
     x: np.ndarray
@@ -152,6 +155,7 @@ class Replay:
     warning_messages: tuple[str, ...]
     contacts: tuple[ContactEvent, ...]
     finite: bool
+    segments: tuple = ()
 
     @property
     def steps(self) -> int:
@@ -232,7 +236,7 @@ def plan(scenario: Scenario, x, feedforward: str = "midpoint") -> Plan:
         raise InputError("feedforward", f"expected one of {', '.join(FEEDFORWARD)}, got {feedforward!r}")
     q, qd, qdd = pr.trajectory(x, t)
     t_ff = t + 0.5 * scenario.validation.timestep if feedforward == "midpoint" else t
-    tau_ff = arm.inverse_dynamics(*pr.trajectory(x, t_ff), pr.arm)
+    tau_ff = pr.torques(x, t_ff)
     return Plan(time=t, end_index=end_index, q=q, qd=qd, qdd=qdd, ff_time=t_ff, tau_ff=tau_ff)
 
 
@@ -287,7 +291,10 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
     data.qpos[:] = q_plan[0]
     data.qvel[:] = qd_plan[0]
     contact_steps: dict[tuple[int, int], list] = {}
-    _run(model, data, offset, kp, kd, plant.drives(), q_sim, qd_sim, tau_cmd, tau_applied, contact_steps)
+    # what the arm carries over each step (a cycle's part), on the feed-forward's clock, plus any
+    # perturbation of the plant's payload
+    loads = load_changes(model, plant, carried(pr, plant, x, t_ff))
+    _run(model, data, offset, kp, kd, plant.drives(), q_sim, qd_sim, tau_cmd, tau_applied, contact_steps, loads)
     counts = data.warning.number - _SEEN
     occurred = [i for i in range(len(_WARNING_NAMES)) if counts[i]]
     warnings = {_WARNING_NAMES[i]: int(counts[i]) for i in occurred}
@@ -302,7 +309,7 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
         kin.qpos[:] = q_sim[j]
         mujoco.mj_kinematics(model, kin)
         ee_sim[j] = site
-    tau_required = mujoco_inverse(model, q_plan, qd_plan, qdd_plan)
+    tau_required = required_torque(model, plant, q_plan, qd_plan, qdd_plan, carried(pr, plant, x, t))
 
     contacts = tuple(sorted(
         (ContactEvent(bodies=(model.body(b1).name, model.body(b2).name), first_time=float(t[v[0]]),
@@ -316,12 +323,16 @@ def replay(scenario: Scenario, x, open_loop: bool = False, plant: Plant | None =
     return Replay(cycle_time=float(pr.timing(x[None]).cycle_time[0]),
                   end_index=end_index, timestep=dt, open_loop=open_loop, plant=plant,
                   warnings=warnings, warning_messages=messages, contacts=contacts, finite=finite,
+                  segments=tuple(pr.segments(x)),
                   **{k: readonly(v) for k, v in arrays.items()})
 
 
-def _run(model, data, offset, kp, kd, drives, q_sim, qd_sim, tau_cmd, tau_applied, contact_steps) -> None:
+def _run(model, data, offset, kp, kd, drives, q_sim, qd_sim, tau_cmd, tau_applied, contact_steps,
+         loads=None) -> None:
     """The control loop: τ_cmd = offset_j − Kp·q − Kd·q̇, held over step j (see replay); drives
-    are the plant's (actuator of each joint, gear), see :meth:`Plant.drives`.
+    are the plant's (actuator of each joint, gear), see :meth:`Plant.drives`; loads: step ->
+    (body, mass) where the payload's mass changes before the step
+    (:func:`workcycle.sim.validate.loads.load_changes`).
 
     A state that is no longer finite stops the run; the samples after it are left NaN.
     """
@@ -329,7 +340,11 @@ def _run(model, data, offset, kp, kd, drives, q_sim, qd_sim, tau_cmd, tau_applie
     qpos, qvel, ctrl, force = data.qpos, data.qvel, data.ctrl, data.actuator_force
     step = mujoco.mj_step
     actuator, gear = drives  # gear 1 divides and multiplies exactly
+    loads = loads or {}
+    scratch = mujoco.MjData(model) if loads else None
     for j in range(n - 1):
+        if loads and j in loads:
+            set_load(model, scratch, *loads[j])
         q_sim[j] = qpos
         qd_sim[j] = qvel
         u = offset[j] - kp * qpos - kd * qvel
