@@ -56,8 +56,9 @@ from workcycle.optimizer.arm import backend as arm
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.scenario.placement import to_world
-from workcycle.sim.plant.model import Plant, mujoco_inverse
+from workcycle.sim.plant.model import Plant
 from workcycle.sim.plant.placement import place
+from workcycle.sim.validate.loads import carried, load_changes, required_torque, set_load
 
 __all__ = ["FEEDFORWARD", "ContactEvent", "Plan", "Replay", "plan", "plan_times", "readonly", "replay", "simulate",
            "step_times"]
@@ -128,6 +129,8 @@ class Replay:
         with the detail (DOF, actuator) of its last occurrence.
       contacts: contact events, by first time.
       finite: the simulated state stayed finite.
+      segments: a cycle's dwells and moves, in time order
+        (workcycle.optimizer.problem.cycle.Segment); empty for a single move.
     """
 
     x: np.ndarray
@@ -154,6 +157,7 @@ class Replay:
     warning_messages: tuple[str, ...]
     contacts: tuple[ContactEvent, ...]
     finite: bool
+    segments: tuple = ()
 
     @property
     def steps(self) -> int:
@@ -239,7 +243,7 @@ def plan(scenario: Scenario, x, feedforward: str = "midpoint") -> Plan:
         raise InputError("feedforward", f"expected one of {', '.join(FEEDFORWARD)}, got {feedforward!r}")
     q, qd, qdd = pr.trajectory(x, t)
     t_ff = t + 0.5 * scenario.validation.timestep if feedforward == "midpoint" else t
-    tau_ff = arm.inverse_dynamics(*pr.trajectory(x, t_ff), pr.arm)
+    tau_ff = pr.torques(x, t_ff)
     return Plan(time=t, end_index=end_index, q=q, qd=qd, qdd=qdd, ff_time=t_ff, tau_ff=tau_ff)
 
 
@@ -307,7 +311,10 @@ def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bo
     data.qpos[:] = q_plan[0]
     data.qvel[:] = qd_plan[0]
     contact_steps: dict[tuple[int, int], list] = {}
-    _run(model, data, offset, kp, kd, plant.drives(), q_sim, qd_sim, tau_cmd, tau_applied, contact_steps)
+    # what the arm carries over each step (a cycle's part), on the feed-forward's clock, plus any
+    # perturbation of the plant's payload
+    loads = load_changes(model, plant, carried(pr, plant, x, t_ff))
+    _run(model, data, offset, kp, kd, plant.drives(), q_sim, qd_sim, tau_cmd, tau_applied, contact_steps, loads)
     counts = data.warning.number - _SEEN
     occurred = [i for i in range(len(_WARNING_NAMES)) if counts[i]]
     warnings = {_WARNING_NAMES[i]: int(counts[i]) for i in occurred}
@@ -322,7 +329,7 @@ def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bo
         kin.qpos[:] = q_sim[j]
         mujoco.mj_kinematics(model, kin)
         ee_sim[j] = site
-    tau_required = mujoco_inverse(model, q_plan, qd_plan, qdd_plan)
+    tau_required = required_torque(model, plant, q_plan, qd_plan, qdd_plan, carried(pr, plant, x, t))
 
     contacts = tuple(sorted(
         (ContactEvent(bodies=(model.body(b1).name, model.body(b2).name), first_time=float(t[v[0]]),
@@ -336,12 +343,16 @@ def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bo
     return Replay(cycle_time=cycle_time,
                   end_index=end_index, timestep=dt, open_loop=open_loop, plant=plant,
                   warnings=warnings, warning_messages=messages, contacts=contacts, finite=finite,
+                  segments=tuple(pr.segments(x)),
                   **{k: readonly(v) for k, v in arrays.items()})
 
 
-def _run(model, data, offset, kp, kd, drives, q_sim, qd_sim, tau_cmd, tau_applied, contact_steps) -> None:
+def _run(model, data, offset, kp, kd, drives, q_sim, qd_sim, tau_cmd, tau_applied, contact_steps,
+         loads=None) -> None:
     """The control loop: τ_cmd = offset_j − Kp·q − Kd·q̇, held over step j (see replay); drives
-    are the plant's (actuator of each joint, gear), see :meth:`Plant.drives`.
+    are the plant's (actuator of each joint, gear), see :meth:`Plant.drives`; loads: step ->
+    (body, mass) where the payload's mass changes before the step
+    (:func:`workcycle.sim.validate.loads.load_changes`).
 
     A state that is no longer finite stops the run; the samples after it are left NaN.
     """
@@ -349,7 +360,11 @@ def _run(model, data, offset, kp, kd, drives, q_sim, qd_sim, tau_cmd, tau_applie
     qpos, qvel, ctrl, force = data.qpos, data.qvel, data.ctrl, data.actuator_force
     step = mujoco.mj_step
     actuator, gear = drives  # gear 1 divides and multiplies exactly
+    loads = loads or {}
+    scratch = mujoco.MjData(model) if loads else None
     for j in range(n - 1):
+        if loads and j in loads:
+            set_load(model, scratch, *loads[j])
         q_sim[j] = qpos
         qd_sim[j] = qvel
         u = offset[j] - kp * qpos - kd * qvel
