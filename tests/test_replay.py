@@ -357,7 +357,7 @@ def test_cli_validate_bad_result_file(capsys, tmp_path, content, message):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["validate"], "one of the arguments --x --result is required"),
+    (["validate"], "one of the arguments --x --result --trajectory is required"),
     (["validate", "--x", "1,2,3,4,5,6", "--result", "r.json"], "argument --result: not allowed with argument --x"),
     (["validate", "--x", "0.001,0.5,0.5,0,0,0"],
      "--x: the cycle lasts 1270 s, beyond the replay horizon of 20 s (twice the cycle-time cap)"),

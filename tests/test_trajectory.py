@@ -142,6 +142,36 @@ def test_export_then_validate_gives_the_runs_verdict_and_its_torque(run_folder, 
                                               "is never overwritten\n")
 
 
+@pytest.mark.slow
+def test_a_cycles_export_carries_its_part_and_validates(cli, tmp_path, monkeypatch):
+    """paper_cycle: A -> B with the 2 kg part, back empty. The export's payload column is the
+    cycle's schedule, and validate replays it with the part picked and placed."""
+    monkeypatch.chdir(tmp_path)
+    code, _, err = cli("run", "paper_cycle", "--out", "runs")
+    assert code == 0, err
+    (folder,) = (tmp_path / "runs").iterdir()
+    code, out, err = cli("export", folder, "--rate", 500, "--out", "c.csv", "--json")
+    assert code == 0, err
+    written = json.loads(out)
+    header = (tmp_path / "c.csv").read_text(encoding="utf-8").splitlines()[0].split(",")
+    assert header[-1] == "payload"
+    payload = np.loadtxt(tmp_path / "c.csv", delimiter=",", skiprows=1)[:, -1]
+    assert set(payload.tolist()) == {0.0, 2.0} and payload[0] == 2.0 and payload[-1] == 0.0
+    code, out, err = cli("validate", "paper_cycle", "--trajectory", "c.csv", "--json")
+    report = json.loads(out)
+    assert code == 0 and report["passed"], report["reasons"]
+    info = report["trajectory"]
+    assert info["payload"] == [0.0, 2.0] and info["max_torque_difference"] <= ROUND_TRIP
+    assert np.abs(np.array(info["peak_required_torque"]) - written["peak_torque"]).max() <= ROUND_TRIP
+    # without its payload column the cycle's trajectory is refused: its part would be left out
+    rows = [line.rsplit(",", 1)[0] for line in (tmp_path / "c.csv").read_text(encoding="utf-8").splitlines()]
+    (tmp_path / "bare.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
+    code, out, err = cli("validate", "paper_cycle", "--trajectory", "bare.csv")
+    assert (code, out, err) == (2, "", "workcycle: error: --trajectory: 'bare.csv': no column 'payload': the "
+                                       "scenario is a cycle that picks and places a part, so give what the arm "
+                                       "carries at each sample [kg]\n")
+
+
 # -- an outside planner's trajectory --------------------------------------------------------------
 @pytest.mark.slow
 def test_a_ruckig_trajectory_validates(cli, tmp_path):
@@ -202,7 +232,7 @@ BAD_CSV = {
     "a NaN": (_with(lambda c: c["q2"].__setitem__(2, np.nan)), " line 4, column q2: nan is not finite"),
     "a column too few": ({k: v for k, v in _good().items() if k != "q3"},
                          ": no column 'q3': the scenario's arm has 3 joints, so q1..q3 are all needed (3 columns "
-                         "given, expected t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3)"),
+                         "given, expected t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3, payload)"),
     "a column too many": ({**_good(), "q4": np.zeros(5)},
                           ": column 'q4': the scenario's arm has 3 joints (q1..q3), so 5 columns are too many or "
                           "misnamed"),
@@ -211,7 +241,9 @@ BAD_CSV = {
                                   "(limits.velocity)"),
     "part of a group": ({**_good(), "qd1": np.zeros(5)},
                         ": no column 'qd2': the scenario's arm has 3 joints, so qd1..qd3 are all needed (5 columns "
-                        "given, expected t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3)"),
+                        "given, expected t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3, payload)"),
+    "a negative payload": ({**_good(), "payload": np.array([1.0, 1.0, -1.0, 1.0, 1.0])},
+                           " line 4, column payload: expected m = 5 masses >= 0 kg, got -1.0"),
     "one sample": ({k: v[:1] for k, v in _good().items()}, " holds 1 sample(s): a trajectory needs at least 2"),
 }
 
@@ -236,7 +268,7 @@ def test_a_bad_trajectory_file_is_one_line_and_exit_2(case, cli, tmp_path, monke
     ("no header", lambda d: (d / "h.csv").write_text("0,1,2,3\n0.1,1,2,3\n") and d / "h.csv",
      "'h.csv' has no header: its first line must name the columns (t, q1..q3, ...), got '0,1,2,3'"),
     ("not CSV", lambda d: (d / "j.csv").write_text('{"t": [0, 1]}\n') and d / "j.csv",
-     "'j.csv': column '{\"t\": [0' is not one of t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3"),
+     "'j.csv': column '{\"t\": [0' is not one of t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3, payload"),
     ("a short line", lambda d: (d / "s.csv").write_text("t,q1,q2,q3\n0,1,2,3\n0.01,1,2\n") and d / "s.csv",
      "'s.csv' line 3: 3 values, the header names 4 columns"),
     ("not a number", lambda d: (d / "w.csv").write_text("t,q1,q2,q3\n0,1,2,3\n0.01,1,two,3\n") and d / "w.csv",

@@ -22,8 +22,9 @@ _jsonio = lazy("workcycle.sim.outputs.jsonio")
 #: validate's flags that are about a cycle x, not an external trajectory.
 _X_ONLY = ("force", "perturb", "perturb_payload", "perturb_damping", "perturb_friction", "perturb_armature")
 
-_COLUMNS = ("t [s], q1..qn [rad], optionally qd1..qdn [rad/s] and with them qdd1..qddn [rad/s²], and "
-            "tau1..taun [N·m] (compared with the plant's, not replayed)")
+_COLUMNS = ("t [s], q1..qn [rad], optionally qd1..qdn [rad/s] and with them qdd1..qddn [rad/s²], "
+            "tau1..taun [N·m] (compared with the plant's, not replayed) and payload [kg] (carried from each sample "
+            "on; a [cycle] scenario needs it)")
 
 
 def add_source(group) -> None:
@@ -58,7 +59,7 @@ def _numbers(v, fmt: str = ".4f") -> str:
 
 
 def _summary(info: dict) -> str:
-    given = ", ".join({"q": "q", "qd": "q̇", "qdd": "q̈", "tau": "τ"}[g] for g in info["given"])
+    given = ", ".join({"q": "q", "qd": "q̇", "qdd": "q̈", "tau": "τ", "payload": "payload"}[g] for g in info["given"])
     lines = [f"trajectory {info['file']!r}: {info['samples']} samples over {info['duration']:.6g} s from "
              f"t = {info['start']:.6g} s ({given} given; {info['interpolation']} between them), "
              f"{info['replay_steps']} replay steps",

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from workcycle.optimizer.arm import backend as arms
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.problem.cycle import CycleProblem
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.sim.jobs.commands import check_fingerprint, load_scenario, read_result
 from workcycle.sim.jobs.warmup import warm_up
@@ -51,7 +51,8 @@ def validate_trajectory(sc: Scenario, path: str | Path, *, open_loop: bool = Fal
         or its values fail a check (:func:`workcycle.sim.validate.reference.reference`).
     """
     table = trajectory_file.read(path, sc.problem.n, field="trajectory")
-    ref = reference(sc, table.t, table.q, table.qd, table.qdd, where=table.where, field="trajectory")
+    ref = reference(sc, table.t, table.q, table.qd, table.qdd, table.payload, where=table.where,
+                    source=repr(str(table.path)), field="trajectory")
     r = replay_reference(sc, ref, open_loop=open_loop, feedforward=feedforward)
     required = required_at_samples(sc, ref)
     info = {
@@ -60,6 +61,7 @@ def validate_trajectory(sc: Scenario, path: str | Path, *, open_loop: bool = Fal
         "start": ref.start,
         "duration": ref.duration,
         "given": list(ref.given) + (["tau"] if table.tau is not None else []),
+        "payload": [float(ref.payload.min()), float(ref.payload.max())],
         "interpolation": ref.method,
         "replay_steps": r.steps,
         "peak_required_torque": np.abs(required).max(axis=0),
@@ -107,8 +109,9 @@ def export(run_folder: str | Path, rate: float, fmt: str | None = None, out: str
 
     The samples are at k / rate from t = 0 to the first sample at or after the cycle's end t_k
     (there the arm is at rest at B), columns t, q1..qn, qd1..qdn, qdd1..qddn and tau1..taun
-    (:mod:`workcycle.sim.outputs.trajectory_file`), τ from the analytic inverse dynamics
-    (:func:`workcycle.optimizer.arm.backend.inverse_dynamics`). The run folder is not changed.
+    (:mod:`workcycle.sim.outputs.trajectory_file`), τ from the analytic inverse dynamics (the
+    problem's ``torques``), and for a cycle of moves the payload carried at each sample. The run
+    folder is not changed.
 
     Args:
       run_folder: a run's folder (result.json and scenario.toml).
@@ -142,8 +145,10 @@ def export(run_folder: str | Path, rate: float, fmt: str | None = None, out: str
     tk = float(pr.timing(x[None]).cycle_time[0])
     t = export_times(tk, rate)
     q, qd, qdd = pr.trajectory(x, t)
-    tau = arms.inverse_dynamics(q, qd, qdd, pr.arm)
-    table = Table(path=path, t=t, q=q, qd=qd, qdd=qdd, tau=tau, lines=np.arange(1, len(t) + 1), unit="row")
+    tau = pr.torques(x, t)  # each stretch of a cycle with what the arm carries then
+    payload = pr.payload_at(x, t) if isinstance(pr, CycleProblem) else None
+    table = Table(path=path, t=t, q=q, qd=qd, qdd=qdd, tau=tau, payload=payload, lines=np.arange(1, len(t) + 1),
+                  unit="row")
     trajectory_file.write(path, table, fmt)
     return {"file": str(path), "format": fmt, "rate": float(rate), "samples": len(t), "cycle_time": tk,
             "end": float(t[-1]), "peak_torque": np.abs(tau).max(axis=0), "scenario": sc.name, "x": x}

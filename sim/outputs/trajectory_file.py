@@ -7,7 +7,9 @@ one for ``workcycle export``.
 * ``q1``..``qn``: joint angles [rad];
 * optional ``qd1``..``qdn``: joint velocities [rad/s], and with them optional ``qdd1``..``qddn``:
   accelerations [rad/s²];
-* optional ``tau1``..``taun``: joint torques [N·m] (``workcycle export`` writes the analytic ones).
+* optional ``tau1``..``taun``: joint torques [N·m] (``workcycle export`` writes the analytic ones);
+* optional ``payload``: the mass the arm carries from each sample until the next [kg] (a cell's
+  part; ``workcycle export`` writes it for a cycle of moves).
 
 A group is given whole or not at all. CSV: one header line of these names, then one line of
 numbers per sample, comma-separated (a UTF-8 byte-order mark is allowed). Parquet: one numeric
@@ -44,10 +46,12 @@ __all__ = ["FORMATS", "GROUPS", "MAX_TRAJECTORY_BYTES", "UNITS", "Table", "colum
 
 #: The file formats, by the suffix of their files.
 FORMATS = {"csv": ".csv", "parquet": ".parquet"}
-#: The column groups in file order; each but t has one column per joint (q1..qn).
-GROUPS = ("t", "q", "qd", "qdd", "tau")
+#: The column groups in file order; each but t and payload has one column per joint (q1..qn).
+GROUPS = ("t", "q", "qd", "qdd", "tau", "payload")
+#: The groups of a single column, named as the group.
+_SINGLE = ("t", "payload")
 #: The unit of each group's columns.
-UNITS = {"t": "s", "q": "rad", "qd": "rad/s", "qdd": "rad/s²", "tau": "N·m"}
+UNITS = {"t": "s", "q": "rad", "qd": "rad/s", "qdd": "rad/s²", "tau": "N·m", "payload": "kg"}
 #: Largest trajectory file read [bytes]: a minute of a 7-joint arm at 1 kHz with every column is
 #: about 15 MB of CSV.
 MAX_TRAJECTORY_BYTES = 256 << 20
@@ -65,6 +69,7 @@ class Table:
       q: (m, n) joint angles [rad].
       qd, qdd: (m, n) velocities [rad/s] and accelerations [rad/s²], or None where not given.
       tau: (m, n) torques [N·m], or None.
+      payload: (m,) what the arm carries from each sample on [kg], or None.
       lines: (m,) where each sample is in the file: its line (CSV) or row (Parquet) number.
       unit: "line" or "row", what lines count.
     """
@@ -75,6 +80,7 @@ class Table:
     qd: np.ndarray | None
     qdd: np.ndarray | None
     tau: np.ndarray | None
+    payload: np.ndarray | None
     lines: np.ndarray
     unit: str
 
@@ -89,13 +95,15 @@ class Table:
 
 def column_names(n: int, groups=GROUPS) -> list[str]:
     """The names of the columns of ``groups`` for n joints, in file order: t, q1..qn, ..."""
-    return [g if g == "t" else f"{g}{j + 1}" for g in groups for j in range(1 if g == "t" else n)]
+    return [g if g in _SINGLE else f"{g}{j + 1}" for g in groups for j in range(1 if g in _SINGLE else n)]
 
 
 def _named(t, arrays: dict) -> dict[str, np.ndarray]:
     out = {"t": np.asarray(t, dtype=float)}
     for g, a in arrays.items():
-        if a is not None:
+        if a is not None and g in _SINGLE:
+            out[g] = np.asarray(a, dtype=float)
+        elif a is not None:
             out.update({f"{g}{j + 1}": a[:, j] for j in range(a.shape[1])})
     return out
 
@@ -107,18 +115,20 @@ def _groups(names: list[str], n: int, where: str, field: str) -> dict[str, list[
         if name in seen:
             raise InputError(field, f"{where}: column {name!r} appears twice")
         seen[name] = i
-    expected = f"t, q1..q{n}, optionally qd1..qd{n}, qdd1..qdd{n}, tau1..tau{n}"
+    expected = f"t, q1..q{n}, optionally qd1..qd{n}, qdd1..qdd{n}, tau1..tau{n}, payload"
     for name in names:
         m = _JOINT_COLUMN.fullmatch(name)
-        if name != "t" and m is None:
+        if name not in _SINGLE and m is None:
             raise InputError(field, f"{where}: column {name[:40]!r} is not one of {expected}")
         if m is not None and not 1 <= int(m.group(2)) <= n:
             raise InputError(field, f"{where}: column {name!r}: the scenario's arm has {n} joints "
                              f"({m.group(1)}1..{m.group(1)}{n}), so {len(names)} columns are too many or misnamed")
     if "t" not in seen:
         raise InputError(field, f"{where}: no column 't' (expected {expected})")
-    out = {"t": [seen["t"]]}
+    out = {g: [seen[g]] for g in _SINGLE if g in seen}
     for g in GROUPS[1:]:
+        if g in _SINGLE:
+            continue
         have = [f"{g}{j + 1}" for j in range(n) if f"{g}{j + 1}" in seen]
         if not have and g != "q":
             continue
@@ -139,7 +149,8 @@ def _table(path: Path, names, values: np.ndarray, lines: np.ndarray, unit: str, 
         raise InputError(field, f"{str(path)!r} holds {values.shape[0]} sample(s): a trajectory needs at least 2")
     part = {g: values[:, cols] for g, cols in groups.items()}
     return Table(path=path, t=part["t"][:, 0], q=part["q"], qd=part.get("qd"), qdd=part.get("qdd"),
-                 tau=part.get("tau"), lines=lines, unit=unit)
+                 tau=part.get("tau"), payload=part["payload"][:, 0] if "payload" in part else None, lines=lines,
+                 unit=unit)
 
 
 def _read_csv(path: Path, n: int, field: str) -> Table:
@@ -241,7 +252,7 @@ def _write_parquet(tmp: Path, columns: dict[str, np.ndarray]) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    group = {name: ("t" if name == "t" else _JOINT_COLUMN.fullmatch(name).group(1)) for name in columns}
+    group = {name: (name if name in _SINGLE else _JOINT_COLUMN.fullmatch(name).group(1)) for name in columns}
     schema = pa.schema([pa.field(name, pa.float64(), metadata={"unit": UNITS[group[name]]}) for name in columns])
     pq.write_table(pa.table({k: np.asarray(v, dtype=float) for k, v in columns.items()}, schema=schema), tmp)
 

@@ -17,10 +17,14 @@ the replay follows it as given and takes the torque from the plant itself:
   alone the cubic spline (``CubicSpline``, not-a-knot ends: q exact, q̈ continuous), whose
   derivatives are then q̇ and q̈. After the last sample the reference holds its q at rest for
   ``validation.settle_time``, as a cycle holds at B.
+* **What the arm carries.** An optional payload (m,) [kg] is the mass at the end effector from
+  each sample until the next (a cell's part, picked and placed), as the replay of a cycle changes
+  the payload body's mass (:mod:`workcycle.sim.validate.loads`); a scenario with a [cycle] needs
+  it, since its own schedule comes from its x. Without it the arm carries robot.payload.
 * **Feed-forward.** τ_ff of each hold interval is MuJoCo's inverse dynamics (``mj_inverse``) of
-  the scenario's own plant along the reference, at the interval's midpoint or start, as the
-  analytic torque is for a cycle of x; the replay (:func:`workcycle.sim.validate.replay.simulate`)
-  and the checks are then the same.
+  the scenario's own plant along the reference, with what the arm carries then, at the
+  interval's midpoint or start, as the analytic torque is for a cycle of x; the replay
+  (:func:`workcycle.sim.validate.replay.simulate`) and the checks are then the same.
 """
 
 from __future__ import annotations
@@ -32,10 +36,12 @@ import numpy as np
 from scipy import interpolate
 
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.problem.cycle import CycleProblem
 from workcycle.optimizer.scenario.loader import Scenario
-from workcycle.sim.plant.model import Plant, mujoco_inverse
+from workcycle.sim.plant.model import Plant
 from workcycle.sim.plant.placement import place
 from workcycle.sim.validate.bounds import MAX_GAP, MAX_STEPS, MIN_STEP, VELOCITY_TOLERANCE
+from workcycle.sim.validate.loads import required_torque
 from workcycle.sim.validate.replay import FEEDFORWARD, Plan, Replay, simulate, step_times
 from workcycle.sim.validate.task import RANGE_TOLERANCE, joint_ranges
 
@@ -52,7 +58,9 @@ class Reference:
       t: (m,) sample times from the first [s] (the file's minus its first).
       q, qd, qdd: (m, n) the samples [rad, rad/s, rad/s²]: given, or the interpolant's
         derivatives where the file has no such column.
-      given: the groups the file gives: ("q",), ("q", "qd") or ("q", "qd", "qdd").
+      given: the groups given: ("q",), ("q", "qd") or ("q", "qd", "qdd"), and "payload" if given.
+      payload: (m,) what the arm carries from each sample until the next [kg] (robot.payload
+        throughout where none is given).
       method: the interpolant, in words.
       start: the file's first time [s].
     """
@@ -61,6 +69,7 @@ class Reference:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    payload: np.ndarray
     given: tuple[str, ...]
     method: str
     start: float
@@ -82,6 +91,12 @@ class Reference:
         qd[after] = 0.0
         qdd[after] = 0.0
         return q, qd, qdd
+
+    def carried(self, t) -> np.ndarray:
+        """(k,) what the arm carries at times t (k,) [s] from the first sample [kg]: the payload of
+        the last sample at or before each."""
+        i = np.searchsorted(self.t, np.asarray(t, dtype=float), side="right") - 1
+        return self.payload[np.clip(i, 0, len(self.t) - 1)]
 
 
 def quintic_hermite(t, q, qd, qdd) -> np.ndarray:
@@ -113,19 +128,21 @@ def _polynomials(t, q, qd, qdd):
     return (spline, spline.derivative(1), spline.derivative(2)), method
 
 
-def reference(scenario: Scenario, t, q, qd=None, qdd=None, *, where: Callable[[int], str] | None = None,
+def reference(scenario: Scenario, t, q, qd=None, qdd=None, payload=None, *,
+              where: Callable[[int], str] | None = None, source: str = "the trajectory",
               field: str = "trajectory") -> Reference:
     """The checked reference of samples t (m,) [s], q (m, n) [rad] and optionally qd (m, n)
-    [rad/s] and, with qd, qdd (m, n) [rad/s²] (see the module docstring).
+    [rad/s], with qd qdd (m, n) [rad/s²], and payload (m,) [kg] (see the module docstring).
 
     Args:
       where: sample i's place in its file, as errors name it (default ``sample i+1``).
+      source: the file, as errors about the whole name it.
     Raises:
       InputError: ``field``: a shape that is not the scenario's n joints, a value that is not
         finite, fewer than 2 samples, times that do not increase or have a step under MIN_STEP or
         over MAX_GAP,
         a trajectory over MAX_STEPS replay steps, a q out of its joint's range or a q̇ over its
-        velocity limit.
+        velocity limit, a negative payload, or none for a scenario with a [cycle].
     """
     pr, dt = scenario.problem, scenario.validation.timestep
     where = where or (lambda i: f"sample {i + 1}")
@@ -159,7 +176,7 @@ def reference(scenario: Scenario, t, q, qd=None, qdd=None, *, where: Callable[[i
                          f"more than {MAX_GAP:g} s between samples (are samples missing?)")
     duration = float(t[-1] - t[0])
     if (duration + scenario.validation.settle_time) / dt > MAX_STEPS:
-        raise InputError(field, f"the trajectory lasts {duration:.6g} s: the replay takes at most {MAX_STEPS} steps "
+        raise InputError(field, f"{source} lasts {duration:.6g} s: the replay takes at most {MAX_STEPS} steps "
                          f"of {dt:g} s ({MAX_STEPS * dt:g} s with validation.settle_time)")
     lo, hi = joint_ranges(Plant.of(scenario).build(pr.torque_limit, dt))
     out = (arrays["q"] < lo - RANGE_TOLERANCE) | (arrays["q"] > hi + RANGE_TOLERANCE)
@@ -174,12 +191,21 @@ def reference(scenario: Scenario, t, q, qd=None, qdd=None, *, where: Callable[[i
             i, j = (int(v) for v in np.argwhere(fast)[0])
             raise InputError(field, f"{where(i)}, column qd{j + 1}: {arrays['qd'][i, j]:.9g} rad/s is beyond joint "
                              f"{j + 1}'s velocity limit of {v_max[j]:g} rad/s (limits.velocity)")
+    if payload is None and isinstance(pr, CycleProblem):
+        raise InputError(field, f"{source}: no column 'payload': the scenario is a cycle that picks and places a "
+                         "part, so give what the arm carries at each sample [kg]")
+    mass = np.full(m, float(pr.arm.payload)) if payload is None else np.asarray(payload, dtype=float)
+    if mass.shape != (m,) or not np.all(np.isfinite(mass)) or np.any(mass < 0):
+        i = int(np.flatnonzero(~(np.isfinite(mass) & (mass >= 0)))[0]) if mass.shape == (m,) else 0
+        raise InputError(field, f"{where(i)}, column payload: expected m = {m} masses >= 0 kg, got "
+                         f"{mass.ravel()[i] if mass.size else mass.shape}")
     s = t - t[0]
     poly, method = _polynomials(s, arrays["q"], arrays.get("qd"), arrays.get("qdd"))
     derived = [np.asarray(f(s), dtype=float) for f in poly]
     full = [arrays.get(k, derived[i]) for i, k in enumerate(("q", "qd", "qdd"))]
-    return Reference(t=s, q=full[0], qd=full[1], qdd=full[2], given=given, method=method, start=float(t[0]),
-                     _poly=poly)
+    return Reference(t=s, q=full[0], qd=full[1], qdd=full[2], payload=mass,
+                     given=given + (("payload",) if payload is not None else ()), method=method,
+                     start=float(t[0]), _poly=poly)
 
 
 def _controller_model(scenario: Scenario):
@@ -203,14 +229,16 @@ def reference_plan(scenario: Scenario, ref: Reference, feedforward: str = "midpo
     t, end_index = step_times(ref.duration, ref.duration + scenario.validation.settle_time, dt)
     q, qd, qdd = ref.at(t)
     t_ff = t + 0.5 * dt if feedforward == "midpoint" else t
-    tau_ff = mujoco_inverse(_controller_model(scenario), *ref.at(t_ff))
-    return Plan(time=t, end_index=end_index, q=q, qd=qd, qdd=qdd, ff_time=t_ff, tau_ff=tau_ff)
+    carried_ff = ref.carried(t_ff)
+    tau_ff = required_torque(_controller_model(scenario), Plant.of(scenario), *ref.at(t_ff), carried_ff)
+    return Plan(time=t, end_index=end_index, q=q, qd=qd, qdd=qdd, ff_time=t_ff, tau_ff=tau_ff,
+                carried=ref.carried(t), carried_ff=carried_ff)
 
 
 def required_at_samples(scenario: Scenario, ref: Reference) -> np.ndarray:
     """(m, n) the torque the scenario's plant needs at each sample of ref, ``mj_inverse`` at its
-    q, q̇, q̈ [N·m]."""
-    return mujoco_inverse(_controller_model(scenario), ref.q, ref.qd, ref.qdd)
+    q, q̇, q̈ with what the arm carries there [N·m]."""
+    return required_torque(_controller_model(scenario), Plant.of(scenario), ref.q, ref.qd, ref.qdd, ref.payload)
 
 
 def replay_reference(scenario: Scenario, ref: Reference, open_loop: bool = False,

@@ -213,6 +213,8 @@ class Plan:
       ff_time: (n,) when tau_ff is evaluated [s]: mid-step or the step time.
       tau_ff: (n, J) the analytic inverse dynamics of the plan at ff_time [N·m], the feed-forward
         for the step from time[j] to time[j + 1].
+      carried, carried_ff: (n,) what the arm carries at time and at ff_time [kg], for a plan that
+        brings its own (an external trajectory's); None: the problem's schedule of x.
     """
 
     time: np.ndarray
@@ -222,6 +224,8 @@ class Plan:
     qdd: np.ndarray
     ff_time: np.ndarray
     tau_ff: np.ndarray
+    carried: np.ndarray | None = None
+    carried_ff: np.ndarray | None = None
 
 
 def plan(scenario: Scenario, x, feedforward: str = "midpoint") -> Plan:
@@ -313,7 +317,7 @@ def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bo
     contact_steps: dict[tuple[int, int], list] = {}
     # what the arm carries over each step (a cycle's part), on the feed-forward's clock, plus any
     # perturbation of the plant's payload
-    loads = load_changes(model, plant, carried(pr, plant, x, t_ff))
+    loads = load_changes(model, plant, carried(pr, plant, x, t_ff) if p.carried_ff is None else p.carried_ff)
     _run(model, data, offset, kp, kd, plant.drives(), q_sim, qd_sim, tau_cmd, tau_applied, contact_steps, loads)
     counts = data.warning.number - _SEEN
     occurred = [i for i in range(len(_WARNING_NAMES)) if counts[i]]
@@ -329,7 +333,8 @@ def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bo
         kin.qpos[:] = q_sim[j]
         mujoco.mj_kinematics(model, kin)
         ee_sim[j] = site
-    tau_required = required_torque(model, plant, q_plan, qd_plan, qdd_plan, carried(pr, plant, x, t))
+    tau_required = required_torque(model, plant, q_plan, qd_plan, qdd_plan,
+                                   carried(pr, plant, x, t) if p.carried is None else p.carried)
 
     contacts = tuple(sorted(
         (ContactEvent(bodies=(model.body(b1).name, model.body(b2).name), first_time=float(t[v[0]]),
@@ -343,7 +348,7 @@ def simulate(scenario: Scenario, p: Plan, *, x, cycle_time: float, open_loop: bo
     return Replay(cycle_time=cycle_time,
                   end_index=end_index, timestep=dt, open_loop=open_loop, plant=plant,
                   warnings=warnings, warning_messages=messages, contacts=contacts, finite=finite,
-                  segments=tuple(pr.segments(x)),
+                  segments=tuple(pr.segments(x)) if x.size else (),  # an external trajectory: none
                   **{k: readonly(v) for k, v in arrays.items()})
 
 
