@@ -145,7 +145,7 @@ def test_paper_file_is_the_schema_defaults():
     assert {k: v for k, v in sc.resolved.items() if k not in ("description", "name")} == \
            {k: v for k, v in empty.resolved.items() if k not in ("description", "name")}
     for section in FIELDS:
-        if section in ("", "task"):
+        if section in ("", "task", "cycle"):  # the points; a single move's table has no cycle section
             continue
         # (robot.base at its default, the origin, is left out of the resolved table)
         want = {k: v for k, v in defaults(section).items() if k not in ("mjcf", "site", "base", "offset", "lock")}

@@ -95,6 +95,7 @@ import rerun.blueprint as rrb
 from workcycle.optimizer.arm import backend as arm_model
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.swarm import IterLog
+from workcycle.sim.recording.cycle import cycle_tab, log_cycle, stop_labels
 from workcycle.sim.recording.helpers import duration_column, log_series, panels, rrd_file, run_application_id
 from workcycle.sim.recording.helpers import time_series_view as ts
 from workcycle.sim.recording.palette import BLUE, GREY, ORANGE, PURPLE, RED, joint_color, lighter
@@ -169,9 +170,10 @@ def _check_replay(replay, n: int) -> None:
 
 
 # -- blueprint --------------------------------------------------------------------------------
-def _blueprint(n: int, robust: bool = False) -> rrb.Blueprint:
-    """The layout of a run of n joints; it depends on n alone, and on whether a box of plants
-    was replayed (its "Robustness" tab; see the module docstring)."""
+def _blueprint(n: int, robust: bool = False, cycle: bool = False) -> rrb.Blueprint:
+    """The layout of a run of n joints; it depends on n alone, on whether a box of plants was
+    replayed (its "Robustness" tab; see the module docstring) and on whether the run is a cycle
+    of moves (its "Cycle" tab)."""
     keys = joint_keys(n)
     joints = rrb.Vertical(
         ts("joints/q", "Joint angles q_i [rad]: planned (wide, pale) and simulated (thin)"),
@@ -194,7 +196,7 @@ def _blueprint(n: int, robust: bool = False) -> rrb.Blueprint:
                                                  f"grid {_GRID_SPACING:g} m",
                             line_grid=rrb.LineGrid3D(visible=True, spacing=_GRID_SPACING, color=(70, 70, 70)))
     left = rrb.Vertical(arm, rrb.TextDocumentView(origin="summary", name="Summary"), row_shares=[3, 1])
-    extra = (robustness_tab(n),) if robust else ()
+    extra = ((cycle_tab(),) if cycle else ()) + ((robustness_tab(n),) if robust else ())
     right = rrb.Tabs(joints, torques, margins, tracking, *extra, *search_tabs(), active_tab=0)
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[2, 3]), *panels("time"))
 
@@ -330,7 +332,7 @@ def _log_world(rec, time, scenario, replay) -> None:
         [planned[at[0]], last_joint[at[1]]], radii=[_R_LABEL], colors=[(200, 220, 240), lighter(_ELBOW_COLOR, 0.3)],
         labels=["end-effector path: planned (grey), simulated (blue)", f"path of joint {n}, simulated"],
         show_labels=True), static=True)
-    for name, q, text in (("A", scenario.problem.q_start, "A (start)"), ("B", scenario.problem.q_end, "B (end)")):
+    for name, q, text in stop_labels(scenario):
         rec.log(f"world/points/{name}", rr.Points3D([arm_model.end_effector(q, arm)], radii=[_R_POINT],
                                                     colors=[_POINT_COLOR], labels=[text], show_labels=True),
                 static=True)
@@ -384,8 +386,8 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         raise FileNotFoundError(f"recording: no such folder {str(path.parent)!r}")
     time = np.asarray(replay.time, dtype=float)
     app = run_application_id(n) + ("-robust" if robust is not None else "")
-    with rrd_file(path, _blueprint(n, robust is not None), f"{scenario.name}: t_k {replay.cycle_time:.3f} s", app,
-                  recording_id) as rec:
+    layout = _blueprint(n, robust is not None, bool(replay.segments))
+    with rrd_file(path, layout, f"{scenario.name}: t_k {replay.cycle_time:.3f} s", app, recording_id) as rec:
         t = duration_column("time", time)
         _log_joints(rec, t, time, replay)
         _log_torques(rec, t, time, replay)
@@ -393,6 +395,8 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         _log_world(rec, time, scenario, replay)
         log_search(rec, history, n, shape_free, names)
         log_candidates(rec, cands, replay, n, shape_free, names)
+        if replay.segments:
+            log_cycle(rec, scenario, replay)
         if robust is not None:
             log_robustness(rec, scenario, replay, robust)
         rec.log("summary", rr.TextDocument(summary_markdown(scenario, replay, history, cands),

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from workcycle.optimizer.base.names import entry_text, is_profile, x_names
+from workcycle.sim.recording.cycle import moves_markdown
 
 __all__ = ["candidates_markdown", "search_markdown", "summary_markdown"]
 
@@ -101,11 +102,13 @@ def summary_markdown(scenario, replay, history, cands: list[dict]) -> str:
     track = np.abs(np.asarray(replay.q_sim) - np.asarray(replay.q_plan)).max(axis=0)
     shape = (f", t_a = ({_joined(x[2 * n:3 * n], '.4g')}) s, t_z = ({_joined(x[3 * n:], '.4g')}) s"
              if len(x) == 4 * n else "")
+    moves = bool(getattr(replay, "segments", ()))
     lines = [
         f"# {scenario.name}: replayed cycle",
         "",
         scenario.description,
         "",
+        f"- x: {len(x)} entries, each move's below" if moves else
         f"- x: v = ({_joined(x[:n], '.5g')}) rad/s, t = ({_joined(x[n:2 * n], '.4g')}) s{shape}",
         f"- cycle time t_k = {replay.cycle_time:.4f} s; replayed {len(replay.time) - 1} steps of "
         f"{getattr(replay, 'timestep', float(replay.time[1] - replay.time[0])) * 1e3:g} ms",
@@ -119,6 +122,7 @@ def summary_markdown(scenario, replay, history, cands: list[dict]) -> str:
         "The arm and the series play on the `time` timeline: ▶ at the bottom left. The cycle ends at "
         f"t_k = {replay.cycle_time:.3f} s; the time axes run on past it, where the arm holds at B, to leave "
         "room for the legends.",
+        *moves_markdown(scenario, replay),
     ]
     return "\n".join(lines) + "\n"
 
