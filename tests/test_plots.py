@@ -13,14 +13,8 @@ pytest.importorskip("matplotlib")
 from workcycle.optimizer.base.errors import InputError  # noqa: E402
 from workcycle.optimizer.scenario.loader import load  # noqa: E402
 from workcycle.optimizer.search.optimize import optimize  # noqa: E402
-from workcycle.sim.outputs.plots import (  # noqa: E402
-    FILES,
-    figures,
-    front_figure,
-    require_matplotlib,
-    write_front_plot,
-    write_plots,
-)
+from workcycle.sim.outputs.front_plot import front_figure, write_front_plot  # noqa: E402
+from workcycle.sim.outputs.plots import FILES, figures, require_matplotlib, write_plots  # noqa: E402
 from workcycle.sim.validate.replay import replay as run_replay  # noqa: E402
 
 # A feasible cycle of the paper's scenario near the optimum.
@@ -181,7 +175,7 @@ def test_convergence_has_no_all_zero_panel(inputs, tmp_path, violation, penalty,
 def test_the_infeasible_band_never_covers_a_front_point():
     """Issue 25: the cap 3.738 s found nothing, the shorter cap 3.613 s found a cycle of 3.612 s
     that validated; the band of "no feasible cycle" ends at that point, not at 3.738 s."""
-    from workcycle.sim.outputs.plots import infeasible_band
+    from workcycle.sim.outputs.front_plot import infeasible_band
 
     front, _ = _front((3712.25, 3.6123, True), (3342.62, 3.8629, True))
     rows = [_cap(3.3625, SimpleNamespace(feasible=False)), _cap(3.6127, SimpleNamespace(feasible=True)),

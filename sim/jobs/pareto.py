@@ -10,7 +10,7 @@ The sweep and the front are :mod:`workcycle.optimizer.search.pareto`'s; this job
 * ``recording.rrd``: the front in Rerun, with a default blueprint
   (:mod:`workcycle.sim.recording.front`).
 * ``front.png`` (with ``plots=True``, needs matplotlib): f against t_k with the verdicts, and the
-  slope df/dt_k between neighbouring points (:func:`workcycle.sim.outputs.plots.write_front_plot`).
+  slope df/dt_k between neighbouring points (:func:`workcycle.sim.outputs.front_plot.write_front_plot`).
 
 Units: caps and cycle times [s]; f [N²·m²·s]; df/dt_k [N²·m²]; torques [N·m].
 """
@@ -42,8 +42,9 @@ from workcycle.optimizer.search.pareto import (
 from workcycle.sim.jobs.warmup import warm_up
 from workcycle.sim.outputs.bundle import write_scenario
 from workcycle.sim.outputs.front_beside import write_front_plot_beside
+from workcycle.sim.outputs.front_plot import write_front_plot
 from workcycle.sim.outputs.jsonio import dumps
-from workcycle.sim.outputs.plots import require_matplotlib, write_front_plot
+from workcycle.sim.outputs.plots import require_matplotlib
 from workcycle.sim.outputs.rundir import RunFolder, run_stem, versions
 from workcycle.sim.recording.front import write_front_recording
 from workcycle.sim.validate.checks import validate

@@ -2,7 +2,7 @@
 
 `workcycle pareto SCENARIO --plots --beside OTHER/front.json` draws the front of an earlier
 `workcycle pareto` run (its ``front.json``) as a second step curve on the figure of
-:func:`workcycle.sim.outputs.plots.front_figure`, so that two motion models of the same task can be
+:func:`workcycle.sim.outputs.front_plot.front_figure`, so that two motion models of the same task can be
 compared: the spline's front beside the free S-curve's, say. The other front is read, checked and
 named by its scenario; its points keep the verdicts of their own replay.
 """
@@ -15,7 +15,8 @@ from collections.abc import Sequence
 
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import MAX_RESULT_BYTES, read_text
-from workcycle.sim.outputs.plots import front_figure, require_matplotlib
+from workcycle.sim.outputs.front_plot import front_figure
+from workcycle.sim.outputs.plots import require_matplotlib
 
 __all__ = ["Beside", "front_figure_beside", "read_beside", "write_front_plot_beside"]
 
@@ -70,7 +71,7 @@ def read_beside(path) -> Beside:
 
 
 def write_front_plot_beside(path, sc, front, rows, slopes, t_fast: float, beside: Beside) -> None:
-    """front.png as :func:`workcycle.sim.outputs.plots.write_front_plot` draws it, with the front
+    """front.png as :func:`workcycle.sim.outputs.front_plot.write_front_plot` draws it, with the front
     ``beside`` on the same axes (its own step curve, points and labels)."""
     fig = front_figure_beside(sc, front, rows, slopes, t_fast, beside)
     fig.savefig(path, dpi=fig.dpi)  # the figure is made at the figures' resolution

@@ -1,8 +1,8 @@
 """PNG figures for readers without the Rerun viewer (``workcycle run --plots``, ``workcycle pareto --plots``).
 
 :func:`write_plots` draws the paper's Figs. 6-8 from a replay and the search's convergence from
-its history; :func:`write_front_plot` draws the cost-time front of `workcycle pareto`. Both use
-matplotlib's Agg backend (no display needed). matplotlib is the optional extra
+its history (the cost-time front of `workcycle pareto` is :mod:`workcycle.sim.outputs.front_plot`'s).
+They use matplotlib's Agg backend (no display needed). matplotlib is the optional extra
 ``workcycle[plots]``; it is imported only when a figure is drawn, and
 :func:`require_matplotlib` checks for it before any work is spent.
 
@@ -25,8 +25,6 @@ The number of joints n is the length of ``replay.torque_limit``; the arrays are 
   the swarm's spread, against the iteration, the polish phases shaded (only when the history is
   not empty).
 
-:func:`write_front_plot` writes one file (``front.png`` in the run folder of `workcycle pareto`):
-f against t_k with the validation verdicts, and the slope df/dt_k between neighbouring points.
 """
 
 from __future__ import annotations
@@ -41,10 +39,10 @@ from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.swarm import IterLog
+from workcycle.sim.recording.cycle import stop_labels
 from workcycle.sim.recording.palette import BLUE, GREEN, ORANGE, PURPLE, RED, hex_color, joint_color
 
-__all__ = ["FILES", "figures", "front_figure", "infeasible_band", "require_matplotlib", "write_front_plot",
-           "write_plots"]
+__all__ = ["DPI", "FILES", "figure", "figures", "require_matplotlib", "write_plots"]
 
 FILES = {
     "fig6": "fig6_joint_velocities.png",
@@ -67,9 +65,8 @@ def require_matplotlib() -> None:
                          "workcycle with its plots extra (README, Installing)") from None
 
 
-_DPI = 120
-#: Front points closer than this share of the t_k axis get one f label between them.
-_LABEL_GAP = 0.03
+#: The figures' resolution [dots per inch].
+DPI = 120
 _LIMIT_COLOR = hex_color(RED)
 # Fig. 6's legend stays inside the axes for up to this many joints; for more, it stands to the
 # right of them, which end at this fraction of the figure's width.
@@ -84,9 +81,11 @@ _TORQUE_SUPTITLE = 0.12
 # The floor of Fig. 7's log-scale margin panel [N·m]: a margin at or below it (the replay's
 # required-torque check fails at 0) is drawn on it.
 _MARGIN_FLOOR = 1e-4
+# How a cycle's dwells and every other move are shaded on the time axes.
+_BANDS = {"dwell": dict(color="0.5", alpha=0.15), "move": dict(color="#1f77b4", alpha=0.06)}
 
 
-def _figure(width, height):
+def figure(width, height):
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
@@ -95,19 +94,28 @@ def _figure(width, height):
         raise
     # Fixed margins (set by each figure) rather than a layout engine: constrained layout would
     # double the time to draw.
-    fig = Figure(figsize=(width, height), dpi=_DPI)
+    fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _mark_cycle_end(ax, tk) -> None:
+def _mark_cycle_end(ax, replay, names: bool = False) -> None:
+    """t_k, and a cycle's moves (every other one tinted, named on top with ``names``) and dwells
+    (grey) as bands on the time axis."""
+    tk = replay.cycle_time
     ax.axvline(tk, color="0.4", lw=0.8, ls=":", label=f"t_k = {tk:.3f} s")
+    for seg in getattr(replay, "segments", ()):
+        if seg.kind == "dwell" or seg.index % 2:
+            ax.axvspan(seg.start, seg.end, lw=0, zorder=0, **_BANDS[seg.kind])
+        if names and seg.kind == "move":
+            ax.text((seg.start + seg.end) / 2, 0.97, f"move {seg.index + 1}", transform=ax.get_xaxis_transform(),
+                    ha="center", va="top", fontsize=8, color="0.3")
 
 
 def _fig6(replay, title):
     t = np.asarray(replay.time)
     plan, sim = np.asarray(replay.qd_plan), np.asarray(replay.qd_sim)
-    fig = _figure(9, 6.5)
+    fig = figure(9, 6.5)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
     fig.subplots_adjust(left=0.11, right=0.98, top=0.94, bottom=0.08, hspace=0.08)
     for i in range(plan.shape[1]):
@@ -115,7 +123,8 @@ def _fig6(replay, title):
         top.plot(t, plan[:, i], color=c, lw=3.5, alpha=0.35, label=f"joint {i + 1} planned")
         top.plot(t, sim[:, i], color=c, lw=1.2, label=f"joint {i + 1} simulated")
         bottom.plot(t, sim[:, i] - plan[:, i], color=c, lw=1.0, label=f"joint {i + 1}")
-    _mark_cycle_end(top, replay.cycle_time)
+    _mark_cycle_end(top, replay, names=True)
+    _mark_cycle_end(bottom, replay)
     top.set_ylabel("joint velocity [rad/s]")
     top.set_title(f"Fig. 6: joint velocities, planned and simulated — {title}")
     if plan.shape[1] <= _LEGEND_INSIDE:
@@ -138,7 +147,7 @@ def _fig7(replay, title):
     applied = np.asarray(replay.tau_applied)
     n = len(lim)
     height = _TORQUE_FIGURE_MARGIN + _TORQUE_PANEL_HEIGHT * n + _TORQUE_EXTRA_HEIGHT * 2
-    fig = _figure(9, height)
+    fig = figure(9, height)
     axes = np.atleast_1d(fig.subplots(n + 2, 1, sharex=True, height_ratios=[_TORQUE_PANEL_HEIGHT] * n
                                       + [_TORQUE_EXTRA_HEIGHT] * 2))
     fig.subplots_adjust(left=0.1, right=0.98, top=1 - _TORQUE_TOP / height, bottom=_TORQUE_BOTTOM / height,
@@ -155,7 +164,7 @@ def _fig7(replay, title):
         ax.set_title(f"joint {i + 1}: peak |required| {np.max(np.abs(required[:, i])):.3f} of {lim[i]:g} N·m, "
                      f"smallest margin {margin[k, i]:.3g} N·m at t = {t[k]:.3f} s", fontsize=9, loc="left")
         ax.set_ylim(-1.15 * lim[i], 1.15 * lim[i])
-        _mark_cycle_end(ax, replay.cycle_time)
+        _mark_cycle_end(ax, replay, names=i == 0)
     ax_m, ax_d = axes[n], axes[n + 1]
     for i in range(n):
         c = hex_color(joint_color(i))
@@ -188,22 +197,22 @@ def _fig8(scenario, replay, title):
     n = np.shape(replay.torque_limit)[0]
     # The skeleton's last point before the end effector: joint n (joint 3, the elbow, of the paper's arm).
     last_joint = arm_model.skeleton(np.asarray(replay.q_sim), arm)[:, -2]
-    pose_a = arm_model.skeleton(scenario.problem.q_start, arm)
-    pose_b = arm_model.skeleton(scenario.problem.q_end, arm)
+    # the arm at A and B, or at each stop of a cycle, named as the recording names them
+    poses = [(arm_model.skeleton(q, arm), label.split(" (")[0]) for _, q, label in stop_labels(scenario)]
     planned, simulated = np.asarray(replay.ee_plan), np.asarray(replay.ee_sim)
-    fig = _figure(13, 5)
+    fig = figure(13, 5)
     axes = fig.subplots(1, 3)
     fig.subplots_adjust(left=0.05, right=0.99, top=0.87, bottom=0.11, wspace=0.22)
     for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz"), strict=True):
-        for pose, name in ((pose_a, "A"), (pose_b, "B")):
+        for k, (pose, _) in enumerate(poses):
             ax.plot(pose[:, a], pose[:, b], color="0.6", lw=2.5, marker="o", ms=4,
-                    label="arm at A and at B" if name == "A" else None)
+                    label=None if k else "arm at each stop" if "cycle" in scenario.resolved else "arm at A and at B")
         ax.plot(planned[:, a], planned[:, b], color="#1f77b4", lw=4, alpha=0.35, label="end effector, planned")
         ax.plot(simulated[:, a], simulated[:, b], color="#1f77b4", lw=1.2, label="end effector, simulated")
         ax.plot(last_joint[:, a], last_joint[:, b], color="#ff7f0e", lw=1.2, label=f"joint {n}, simulated")
         if isinstance(arm, ArmParams):  # the paper's arm: joint 2 sits still on top of the column
-            ax.plot(pose_a[1, a], pose_a[1, b], "s", color="#2ca02c", ms=6, label="joint 2 (fixed)")
-        for pose, name in ((pose_a, "A"), (pose_b, "B")):
+            ax.plot(poses[0][0][1, a], poses[0][0][1, b], "s", color="#2ca02c", ms=6, label="joint 2 (fixed)")
+        for pose, name in poses:
             ax.plot(pose[-1, a], pose[-1, b], "o", color=_LIMIT_COLOR, ms=7)
             ax.annotate(name, (pose[-1, a], pose[-1, b]), textcoords="offset points", xytext=(6, 6),
                         color=_LIMIT_COLOR, fontweight="bold")
@@ -229,7 +238,7 @@ def _convergence(history: Sequence[IterLog], title):
     gap = f - f_best
     # the violation panel only when there is something to show: no all-zero panel
     with_violation = bool(np.any(vio > 0) or np.any(pen > 0))
-    fig = _figure(9, 8 if with_violation else 6.2)
+    fig = figure(9, 8 if with_violation else 6.2)
     axes = fig.subplots(3 if with_violation else 2, 1, sharex=True)
     ax_f, ax_s = axes[0], axes[-1]
     fig.subplots_adjust(left=0.12, right=0.98, top=0.9, bottom=0.08, hspace=0.14)
@@ -298,21 +307,9 @@ def write_plots(folder, scenario: Scenario, replay, history: Sequence[IterLog]) 
     out = []
     for key, fig in figures(scenario, replay, history).items():
         path = folder / FILES[key]
-        fig.savefig(path, dpi=_DPI)
+        fig.savefig(path, dpi=DPI)
         out.append(path)
     return out
-
-
-def infeasible_band(front: Sequence, rows: Sequence, t_fast: float) -> tuple[float, float] | None:
-    """The cycle times [s] where no feasible cycle was found: from the shortest cycle the
-    velocity limits allow to the front's first point (to the longest cap when the front is
-    empty), or None when that is empty. It ends at the shortest cycle found, never beyond: a
-    search can miss under a cap where a shorter cap's search found one.
-
-    Args: as :func:`write_front_plot`.
-    """
-    end = front[0].cycle_time if front else max([r.cap for r in rows] + [t_fast])
-    return (t_fast, end) if end > t_fast else None
 
 
 def figures(scenario: Scenario, replay, history: Sequence[IterLog]) -> dict:
@@ -324,97 +321,3 @@ def figures(scenario: Scenario, replay, history: Sequence[IterLog]) -> dict:
     if len(history):
         out["convergence"] = _convergence(list(history), f"scenario {scenario.name!r}")
     return out
-
-
-def write_front_plot(path, sc: Scenario, front: Sequence, rows: Sequence, slopes: Sequence[dict],
-                     t_fast: float) -> Path:
-    """Draw the cost-time front: f against t_k with the validation verdicts (top) and df/dt_k
-    between neighbouring points (bottom).
-
-    Args:
-      path: the PNG file to write (its folder must exist); an existing file is replaced.
-      sc: the scenario (its name titles the figure).
-      front: the front's points in increasing t_k (:class:`workcycle.sim.jobs.pareto.FrontPoint`, or
-        objects with its attributes ``index``, ``f`` [N²·m²·s], ``cycle_time`` [s], ``passed``).
-      rows: the sweep's caps in increasing cap (:class:`workcycle.optimizer.search.pareto.SweepCap`): ``cap``
-        [s] and ``found`` (None when skipped; else with ``f``, ``cycle_time``, ``feasible``).
-      slopes: one dict per pair of neighbouring front points with ``cycle_time`` [t_i, t_i+1]
-        [s], ``dt`` [s] and ``df_dt`` [N²·m²] (``workcycle.optimizer.search.pareto.slopes(front)``).
-      t_fast: the shortest cycle the velocity limits allow [s].
-    Returns:
-      The path written.
-    Raises:
-      InputError: matplotlib is not installed (:func:`require_matplotlib`).
-    """
-    path = Path(path)
-    front_figure(sc, front, rows, slopes, t_fast).savefig(path, dpi=_DPI)
-    return path
-
-
-def front_figure(sc: Scenario, front: Sequence, rows: Sequence, slopes: Sequence[dict], t_fast: float):
-    """The matplotlib Figure :func:`write_front_plot` writes (same arguments, without the path)."""
-    require_matplotlib()
-    fig = _figure(8, 7)
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.08, hspace=0.3)
-    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1.3])
-    others = [r.found for r in rows if r.found is not None and r.found.feasible]
-    if others:
-        top.scatter([fd.cycle_time for fd in others], [fd.f for fd in others], s=50,
-                    facecolors="none", edgecolors="0.6", label="each cap's search result", zorder=2)
-    if front:
-        # the front as a step: the cheapest known cycle with t_k <= the value on the x axis
-        t_end = max([r.cap for r in rows] + [front[-1].cycle_time])
-        top.step([p.cycle_time for p in front] + [t_end], [p.f for p in front] + [front[-1].f],
-                 where="post", color="#1f77b4", lw=1.2, zorder=3,
-                 label="front: cheapest known cycle with t_k <= x")
-        for passed, style in ((True, dict(marker="o", color="#2ca02c", label="front point: validation passed")),
-                              (False, dict(marker="X", color="#d62728", label="front point: validation FAILED"))):
-            sel = [p for p in front if p.passed == passed]
-            if sel:
-                top.scatter([p.cycle_time for p in sel], [p.f for p in sel], s=45, zorder=4,
-                            marker=style["marker"], color=style["color"], label=style["label"])
-        # one label per cluster of points closer than _LABEL_GAP of the axis: the cluster's last
-        # (cheapest), so that near-copies do not print over each other
-        span = max([r.cap for r in rows] + [front[-1].cycle_time]) - min(t_fast, front[0].cycle_time)
-        labelled: list = []
-        for p in front:
-            if labelled and p.cycle_time - labelled[-1].cycle_time < _LABEL_GAP * span:
-                labelled[-1] = p
-            else:
-                labelled.append(p)
-        for p in labelled:
-            top.annotate(f"{p.f:.0f}", (p.cycle_time, p.f), textcoords="offset points",
-                         xytext=(6, 6), fontsize=8)
-    top.axvline(t_fast, color="0.3", ls="--", lw=0.9,
-                label=f"shortest cycle the velocity limits allow ({t_fast:.3f} s)")
-    band = infeasible_band(front, rows, t_fast)
-    if band is not None:
-        top.axvspan(*band, color="#d62728", alpha=0.07,
-                    label=f"no feasible cycle found with t_k < {band[1]:.3f} s")
-    shown = [p.f for p in front] + [fd.f for fd in others]
-    if shown:
-        lo, hi = min(shown), max(shown)
-        pad = max(0.08 * (hi - lo), 0.01 * abs(hi), 1e-9)
-        top.set_ylim(lo - pad, hi + 3 * pad)  # room above for the legend
-    misses = [r.cap for r in rows if r.found is not None and not r.found.feasible]
-    if misses:
-        top.plot(misses, [top.get_ylim()[0]] * len(misses), linestyle="none", marker="x", color="#d62728",
-                 ms=7, clip_on=False, zorder=5, label="cap whose own search found no feasible cycle")
-    top.ticklabel_format(axis="y", useOffset=False, style="plain")
-    top.set_ylabel("cost f [N²·m²·s]")
-    top.set_title(f"Cost-time front of scenario {sc.name!r}: {len(front)} point(s), "
-                  f"{sum(p.passed for p in front)} validated in MuJoCo\n"
-                  "(every cycle found that no other is both no longer and no costlier than)", fontsize=10)
-    top.grid(alpha=0.3)
-    top.legend(fontsize=8, loc="best", framealpha=0.85)
-    if len(front) > 1:
-        mid = [(s["cycle_time"][0] + s["cycle_time"][1]) / 2 for s in slopes]
-        bottom.bar(mid, [s["df_dt"] for s in slopes], width=[0.8 * s["dt"] for s in slopes], color="#9467bd")
-    else:
-        bottom.text(0.5, 0.5, "one point or none: no slope", transform=bottom.transAxes, ha="center",
-                    va="center", color="0.4")
-    bottom.axhline(0.0, color="0.3", lw=0.8)
-    bottom.set_ylabel("df/dt_k [N²·m²]")
-    bottom.set_xlabel("cycle time t_k [s]")
-    bottom.grid(alpha=0.3)
-    return fig

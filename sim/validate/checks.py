@@ -165,7 +165,8 @@ def _check_final(r: Replay, tol: float) -> tuple[CheckResult, float]:
     k = r.end_index
     e = float(_inf_if_bad(np.linalg.norm(r.ee_sim[k] - r.ee_plan[k])))
     passed = e <= tol
-    detail = f"the end effector is {e:.3g} m from B at t = {r.time[k]:.3f} s (limit {tol:g} m)"
+    where = "the last stop" if r.segments else "B"
+    detail = f"the end effector is {e:.3g} m from {where} at t = {r.time[k]:.3f} s (limit {tol:g} m)"
     return CheckResult(Check.FINAL_POSITION, passed, e, tol, None, float(r.time[k]), detail), e
 
 
