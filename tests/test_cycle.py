@@ -111,6 +111,15 @@ def test_the_resolved_table_reloads_to_the_same_cycle():
     assert again.problem.moves[0].cycle_cap == 9.0 and again.problem.moves[1].cycle_cap == pytest.approx(29.3)
 
 
+def test_a_stop_by_name_is_the_earlier_stops_point():
+    sc = _cycle(f"{{ name = 'home', joints = {A} }}, {{ joints = {B}, pick = 1.0 }}, {{ stop = 'home' }}, "
+                f"{{ joints = {C}, place = true }}, {{ stop = 'home' }}")
+    pr = sc.problem
+    assert pr.stops == ("home", "stop 2", "home (2)", "stop 4", "home (3)")
+    assert np.array_equal(pr.moves[1].q_end, np.array(A)) and np.array_equal(pr.moves[3].q_end, np.array(A))
+    assert pr.payloads.tolist() == [0.5, 1.5, 1.5, 0.5]
+
+
 def test_a_single_move_scenario_has_no_cycle_section():
     sc = loader.load("paper")
     assert "cycle" not in sc.resolved and "task" in sc.resolved
@@ -141,6 +150,12 @@ def test_a_single_move_scenario_has_no_cycle_section():
     (f"{{ joints = {A} }}, {{ joints = {B} }}", False, f"[task]\nstart = {{ joints = {A} }}", "task",
      "a scenario with cycle.stops gives its points there, not in [task]"),
     ("1, 2", False, "", "cycle.stops", "expected a list of at most 64 tables, got [1, 2]"),
+    (f"{{ joints = {A} }}, {{ stop = 'home' }}", False, "", "cycle.stops[1].stop",
+     "names no earlier stop: 'home' (earlier: 'stop 1')"),
+    (f"{{ joints = {A} }}, {{ stop = 'stop 1', joints = {B} }}", False, "", "cycle.stops[1].stop",
+     "names an earlier stop; give no other point keys with it"),
+    (f"{{ joints = {A} }}, {{ stop = 1 }}", False, "", "cycle.stops[1].stop",
+     "expected the name of an earlier stop, got 1"),
 ])
 def test_bad_cycles_name_the_field(stops, closed, extra, field, reason):
     with pytest.raises(ScenarioError) as e:

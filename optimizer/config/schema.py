@@ -186,7 +186,8 @@ FIELDS: dict[str, dict[str, Field]] = {
     },
     # A cycle of several moves (workcycle.optimizer.scenario.cycle_fields), in place of [task].
     "cycle": {
-        "stops": Field("tables", [], doc="the stops in order, each a task point (as task.start) with an optional "
+        "stops": Field("tables", [], doc="the stops in order, each a task point (as task.start) or an earlier "
+                       "stop by its name (stop = 'home'), with an optional "
                        "name, dwell [s], pick [kg of the part taken up on arrival], place (true: the part is "
                        "released on leaving) and cap [s] on the move that arrives there; 2 to 64 stops"),
         "closed": Field("bool", False, doc="return from the last stop to the first"),

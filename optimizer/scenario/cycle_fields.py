@@ -1,7 +1,8 @@
 """A scenario's cycle of moves: its ``[cycle]`` section checked, and its problem.
 
 ``cycle.stops`` lists the stops in order; each is a task point (``joints``, ``point`` with ``near``,
-or for the paper's arm ``point`` with ``reach`` and ``elbow``) with the keys of STOP_FIELDS.
+or for the paper's arm ``point`` with ``reach`` and ``elbow``), or an earlier stop by its name
+(``stop = "home"``), with the keys of STOP_FIELDS.
 ``cycle.closed`` adds the move back from the last stop to the first. A scenario with stops gives
 no ``[task]``; one without keeps its single move from task.start to task.end, unchanged, and its
 resolved table has no cycle section (so its files and fingerprint are what they were).
@@ -57,8 +58,13 @@ def check_stops(stops: list[dict], given: set) -> list[dict]:
         where = f"cycle.stops[{k}]"
         own = {key: check_value(f"{where}.{key}", v, STOP_FIELDS[key]) for key, v in stop.items()
                if key in STOP_FIELDS}
-        point = check_point(where, {key: v for key, v in stop.items() if key not in STOP_FIELDS})
+        rest = {key: v for key, v in stop.items() if key not in STOP_FIELDS}
         row = {key: own.get(key, f.default) for key, f in STOP_FIELDS.items()}
+        if "stop" in rest:  # by name: at the point of an earlier stop
+            point, again = _earlier(f"{where}.stop", rest, out)
+            row["name"] = row["name"] or f"{rest['stop']} ({again})"
+        else:
+            point = check_point(where, rest)
         row["name"] = row["name"] or f"stop {k + 1}"
         if len(row["name"]) > _MAX_NAME or not row["name"].isprintable():
             raise ScenarioError(f"{where}.name", f"must be 1 to {_MAX_NAME} printable characters, got {row['name']!r}")
@@ -67,6 +73,21 @@ def check_stops(stops: list[dict], given: set) -> list[dict]:
         names.add(row["name"])
         out.append({**row, "point": point})
     return out
+
+
+def _earlier(where: str, rest: dict, before: list[dict]) -> tuple[dict, int]:
+    """The point of the earlier stop that ``rest["stop"]`` names, and how many times the cycle
+    is then at it."""
+    if set(rest) != {"stop"}:
+        raise ScenarioError(where, "names an earlier stop; give no other point keys with it")
+    name = rest["stop"]
+    if not isinstance(name, str):
+        raise ScenarioError(where, f"expected the name of an earlier stop, got {name!r}")
+    for row in before:
+        if row["name"] == name:
+            return dict(row["point"]), 1 + sum(r["point"] == row["point"] for r in before)
+    raise ScenarioError(where, f"names no earlier stop: {name!r} (earlier: "
+                        f"{', '.join(repr(r['name']) for r in before) or 'none'})")
 
 
 @dataclasses.dataclass(frozen=True)
