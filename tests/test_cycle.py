@@ -170,6 +170,19 @@ def test_a_move_that_cannot_meet_its_cap_names_the_stop():
     assert e.value.reason.startswith("move 1 (stop 1 to stop 2): joint 1 needs at least")
 
 
+def test_the_shipped_pick_and_place():
+    from workcycle.sim.jobs.commands import load_scenario
+
+    pr = load_scenario("pick_place").problem
+    assert pr.stops == ("home", "pick", "place", "home") and pr.n == 6 and pr.dim == 36
+    assert pr.payloads.tolist() == [0.0, 3.0, 0.0] and pr.hold_payload.tolist() == [0.0, 3.0, 3.0, 0.0]
+    assert pr.dwell.tolist() == [0.0, 0.3, 0.3, 0.0]
+    # the pick and place points are the tool flange's, solved from near
+    for k, point in ((1, [0.05, 0.9, 0.07]), (2, [0.2, -0.33, 0.86])):
+        site = backend.end_effector(pr.moves[k].q_start, pr.arm)
+        assert np.linalg.norm(site - np.array(point)) < 1e-9
+
+
 @pytest.mark.slow
 def test_the_shipped_paper_cycle_runs_and_passes(tmp_path: Path):
     out = subprocess.run([sys.executable, "-m", "workcycle.sim.app.cli", "run", "paper_cycle", "--json",
