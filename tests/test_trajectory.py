@@ -243,7 +243,7 @@ BAD_CSV = {
                         ": no column 'qd2': the scenario's arm has 3 joints, so qd1..qd3 are all needed (5 columns "
                         "given, expected t, q1..q3, optionally qd1..qd3, qdd1..qdd3, tau1..tau3, payload)"),
     "a negative payload": ({**_good(), "payload": np.array([1.0, 1.0, -1.0, 1.0, 1.0])},
-                           " line 4, column payload: expected m = 5 masses >= 0 kg, got -1.0"),
+                           " line 4, column payload: -1 kg is outside robot.payload's range [0, 1e+06] kg"),
     "one sample": ({k: v[:1] for k, v in _good().items()}, " holds 1 sample(s): a trajectory needs at least 2"),
 }
 

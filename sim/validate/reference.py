@@ -36,6 +36,7 @@ import numpy as np
 from scipy import interpolate
 
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.config.schema import FIELDS
 from workcycle.optimizer.problem.cycle import CycleProblem
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.sim.plant.model import Plant
@@ -142,7 +143,8 @@ def reference(scenario: Scenario, t, q, qd=None, qdd=None, payload=None, *,
         finite, fewer than 2 samples, times that do not increase or have a step under MIN_STEP or
         over MAX_GAP,
         a trajectory over MAX_STEPS replay steps, a q out of its joint's range or a q̇ over its
-        velocity limit, a negative payload, or none for a scenario with a [cycle].
+        velocity limit, a payload outside robot.payload's range, or none for a scenario with a
+        [cycle].
     """
     pr, dt = scenario.problem, scenario.validation.timestep
     where = where or (lambda i: f"sample {i + 1}")
@@ -195,10 +197,14 @@ def reference(scenario: Scenario, t, q, qd=None, qdd=None, payload=None, *,
         raise InputError(field, f"{source}: no column 'payload': the scenario is a cycle that picks and places a "
                          "part, so give what the arm carries at each sample [kg]")
     mass = np.full(m, float(pr.arm.payload)) if payload is None else np.asarray(payload, dtype=float)
-    if mass.shape != (m,) or not np.all(np.isfinite(mass)) or np.any(mass < 0):
-        i = int(np.flatnonzero(~(np.isfinite(mass) & (mass >= 0)))[0]) if mass.shape == (m,) else 0
-        raise InputError(field, f"{where(i)}, column payload: expected m = {m} masses >= 0 kg, got "
-                         f"{mass.ravel()[i] if mass.size else mass.shape}")
+    lo_kg, hi_kg = FIELDS["robot"]["payload"].lo, FIELDS["robot"]["payload"].hi  # robot.payload's range
+    if mass.shape != (m,):
+        raise InputError(field, f"expected a payload of m = {m} masses, got shape {mass.shape}")
+    wrong = ~(np.isfinite(mass) & (mass >= lo_kg) & (mass <= hi_kg))
+    if wrong.any():
+        i = int(np.flatnonzero(wrong)[0])
+        raise InputError(field, f"{where(i)}, column payload: {mass[i]:g} kg is outside robot.payload's range "
+                         f"[{lo_kg:g}, {hi_kg:g}] kg")
     s = t - t[0]
     poly, method = _polynomials(s, arrays["q"], arrays.get("qd"), arrays.get("qdd"))
     derived = [np.asarray(f(s), dtype=float) for f in poly]
