@@ -101,12 +101,15 @@ def format_evaluation(sc: Scenario, r: dict) -> str:
     """The table printed by `workcycle evaluate` (r: :func:`workcycle.sim.jobs.commands.evaluation_report`),
     one line per joint: n is the length of ``r["torque_limit"]``."""
     x, n = r["x"], len(r["torque_limit"])
-    lines = [
-        title(sc), *task_lines(r.get("task", {})),
-        "joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i",
-    ]
+    lines = [title(sc), *task_lines(r.get("task", {}))]
+    if r.get("moves"):  # a cycle: its joints' peaks and integrals over the whole cycle, then each move
+        lines.append("joint   peak |M| / limit [N·m]      P_i (the whole cycle)")
+        lines += [f"  {i + 1}   {r['peak_torque'][i]:9.4f} / {r['torque_limit'][i]:<8.4g}   {r['P'][i]:10.3f}"
+                  for i in range(n)]
+    else:
+        lines.append("joint   path s   v [rad/s]   start [s]   motion [s]   peak |M| / limit [N·m]      P_i")
     spline = not is_profile(sc.problem.x_names)  # x holds no velocities or starts: every joint starts at 0
-    for i in range(n):
+    for i in range(0 if r.get("moves") else n):
         v, start = (f"{'–':>9}", f"{0.0:9.4f}") if spline else (f"{x[i]:9.4f}", f"{x[n + i]:9.4f}")
         lines.append(
             f"  {i + 1}   {r['path'][i]:+7.4f}   {v}   {start}   {r['duration'][i]:10.4f}"
