@@ -199,6 +199,7 @@ def _fig8(scenario, replay, title):
     last_joint = arm_model.skeleton(np.asarray(replay.q_sim), arm)[:, -2]
     # the arm at A and B, or at each stop of a cycle, named as the recording names them
     poses = [(arm_model.skeleton(q, arm), label.split(" (")[0]) for _, q, label in stop_labels(scenario)]
+    at = "arm at each stop" if "cycle" in getattr(scenario, "resolved", {}) else "arm at A and at B"
     planned, simulated = np.asarray(replay.ee_plan), np.asarray(replay.ee_sim)
     fig = figure(13, 5)
     axes = fig.subplots(1, 3)
@@ -206,7 +207,7 @@ def _fig8(scenario, replay, title):
     for ax, (a, b), plane in zip(axes, ((0, 1), (0, 2), (1, 2)), ("xy", "xz", "yz"), strict=True):
         for k, (pose, _) in enumerate(poses):
             ax.plot(pose[:, a], pose[:, b], color="0.6", lw=2.5, marker="o", ms=4,
-                    label=None if k else "arm at each stop" if "cycle" in scenario.resolved else "arm at A and at B")
+                    label=None if k else at)
         ax.plot(planned[:, a], planned[:, b], color="#1f77b4", lw=4, alpha=0.35, label="end effector, planned")
         ax.plot(simulated[:, a], simulated[:, b], color="#1f77b4", lw=1.2, label="end effector, simulated")
         ax.plot(last_joint[:, a], last_joint[:, b], color="#ff7f0e", lw=1.2, label=f"joint {n}, simulated")

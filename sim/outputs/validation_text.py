@@ -25,9 +25,10 @@ def format_validation(r: ValidationReport, title: str = "") -> str:
     lines = []
     if title:
         lines.append(title)
-    if r.moves:  # a cycle: each move's x, side by side
-        per = len(r.x) // len(r.moves)
-        form = ",".join(f"m{k + 1}.{name}" for k in range(len(r.moves)) for name in x_form(n, per == 4 * n).split(","))
+    moves = getattr(r, "moves", ())  # a cycle's (a report of one move may lack the field)
+    if moves:  # a cycle: each move's x, side by side
+        per = len(r.x) // len(moves)
+        form = ",".join(f"m{k + 1}.{name}" for k in range(len(moves)) for name in x_form(n, per == 4 * n).split(","))
         carried = " and the part where the cycle carries it"
     else:
         form, carried = x_form(n, len(r.x) == 4 * n), ""
@@ -43,7 +44,7 @@ def format_validation(r: ValidationReport, title: str = "") -> str:
                      f"{r.torque_limit[i]:<8g}   {r.peak_commanded_torque[i]:18.4f}")
     lines.append(f"end-effector error at t_k: {r.final_position_error:.3e} m   saturated steps: "
                  f"{r.saturated_steps}   warnings: {', '.join(f'{k} x{v}' for k, v in r.warnings.items()) or 'none'}")
-    for m in r.moves:
+    for m in moves:
         lines.append(f"  move {m['move']}: {m['start']:.3f}-{m['end']:.3f} s, {m['payload']:g} kg: max tracking "
                      f"{float(np.max(m['max_tracking_error'])):.3e} rad, peak required "
                      f"{', '.join(f'{v:.4f}' for v in m['peak_required_torque'])} N·m, arrival "

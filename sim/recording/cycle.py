@@ -26,7 +26,7 @@ _WIDTH = 2.0
 def stop_labels(scenario) -> list[tuple[str, np.ndarray, str]]:
     """(entity name, joints (n,) [rad], label) of each point to mark in 3D: a cycle's stops by
     name, with what happens there, or a single move's A and B."""
-    if "cycle" not in scenario.resolved:
+    if "cycle" not in getattr(scenario, "resolved", {}):
         return [("A", scenario.problem.q_start, "A (start)"), ("B", scenario.problem.q_end, "B (end)")]
     out = []
     for k, (name, q) in enumerate(point_joints(scenario.resolved).items()):

@@ -386,7 +386,8 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         raise FileNotFoundError(f"recording: no such folder {str(path.parent)!r}")
     time = np.asarray(replay.time, dtype=float)
     app = run_application_id(n) + ("-robust" if robust is not None else "")
-    layout = _blueprint(n, robust is not None, bool(replay.segments))
+    cycle = bool(getattr(replay, "segments", ()))  # a cycle of moves (a replay of one move may lack the field)
+    layout = _blueprint(n, robust is not None, cycle)
     with rrd_file(path, layout, f"{scenario.name}: t_k {replay.cycle_time:.3f} s", app, recording_id) as rec:
         t = duration_column("time", time)
         _log_joints(rec, t, time, replay)
@@ -395,7 +396,7 @@ def write_recording(path, scenario: Scenario, replay, history: Sequence[IterLog]
         _log_world(rec, time, scenario, replay)
         log_search(rec, history, n, shape_free, names)
         log_candidates(rec, cands, replay, n, shape_free, names)
-        if replay.segments:
+        if cycle:
             log_cycle(rec, scenario, replay)
         if robust is not None:
             log_robustness(rec, scenario, replay, robust)

@@ -165,7 +165,7 @@ def _check_final(r: Replay, tol: float) -> tuple[CheckResult, float]:
     k = r.end_index
     e = float(_inf_if_bad(np.linalg.norm(r.ee_sim[k] - r.ee_plan[k])))
     passed = e <= tol
-    where = "the last stop" if r.segments else "B"
+    where = "the last stop" if getattr(r, "segments", ()) else "B"
     detail = f"the end effector is {e:.3g} m from {where} at t = {r.time[k]:.3f} s (limit {tol:g} m)"
     return CheckResult(Check.FINAL_POSITION, passed, e, tol, None, float(r.time[k]), detail), e
 
@@ -345,7 +345,7 @@ def move_rows(r: Replay, final_tol: float) -> tuple[dict, ...]:
     (n,) [N·m], and its end effector's distance from the plan when it arrives [m], within
     final_tol or not."""
     rows = []
-    for s in r.segments:
+    for s in getattr(r, "segments", ()):
         if s.kind != "move":
             continue
         a = int(np.searchsorted(r.time, s.start - _GRID, side="left"))
