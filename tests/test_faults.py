@@ -239,16 +239,25 @@ def test_the_kernels_bits_depend_on_neither_the_compiling_process_nor_the_thread
     """The 3R and the chain kernels, nominal and robust: compiled by a bare process with two
     threads, compiled after the command line's imports with one, and loaded from the cache with
     one and with two, the same bits."""
-    def run(cache, threads, context="bare"):
+    def start(cache, threads, context="bare"):
         env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / cache), NUMBA_NUM_THREADS=str(threads))
-        return subprocess.run([sys.executable, "-c", _EVALUATE, context], capture_output=True, text=True,
-                              env=env, check=True).stdout
+        return subprocess.Popen([sys.executable, "-c", _EVALUATE, context], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, env=env)
 
-    cold = run("a", 2)
+    def outputs(*procs):
+        out = []
+        for p in procs:
+            stdout, stderr = p.communicate(timeout=1800)
+            assert p.returncode == 0, stderr
+            out.append(stdout)
+        return out
+
+    # the two cold compilations, each into its own cache, side by side (a compilation takes one
+    # core: on two, this halves the test's time), then the two loads from the first one's cache
+    cold, cli_cold = outputs(start("a", 2), start("b", 1, "cli"))
     assert any((tmp_path / "a").rglob("*.nbi")), "the first process did not fill the cache"
-    assert run("b", 1, "cli") == cold
-    assert run("a", 1) == cold
-    assert run("a", 2) == cold
+    assert cli_cold == cold
+    assert outputs(start("a", 1), start("a", 2)) == [cold, cold]
 
 
 # -- a replay that diverges (issue 20, case 1) ---------------------------------------------------
