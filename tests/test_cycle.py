@@ -150,6 +150,8 @@ def test_a_single_move_scenario_has_no_cycle_section():
     (f"{{ joints = {A} }}, {{ joints = {B} }}", False, f"[task]\nstart = {{ joints = {A} }}", "task",
      "a scenario with cycle.stops gives its points there, not in [task]"),
     ("1, 2", False, "", "cycle.stops", "expected a list of at most 64 tables, got [1, 2]"),
+    (f"{{ joints = {A} }}, {{ joints = {B}, pick = 8.0, dwell = 0.5 }}", False, "", "cycle.stops[1]",
+     "holding 8.5 kg here needs |M2| = 120.4 N·m, over its limit of 50 N·m"),
     (f"{{ joints = {A} }}, {{ stop = 'home' }}", False, "", "cycle.stops[1].stop",
      "names no earlier stop: 'home' (earlier: 'stop 1')"),
     (f"{{ joints = {A} }}, {{ stop = 'stop 1', joints = {B} }}", False, "", "cycle.stops[1].stop",
@@ -238,3 +240,19 @@ def test_the_recording_shows_the_moves_and_the_stops(tmp_path: Path):
     assert [s[:6] for s in texts] == ["move 1", "dwell ", "move 2"]
     (summary,) = [b.column("TextDocument:text")[0].as_py()[0] for b in rec["/summary"]["static"]]
     assert "| 2 | pick → place | 2.5 |" in summary
+
+
+def test_a_peak_held_through_a_dwell_is_timed_at_the_arrival():
+    # an open cycle that ends picking a part up at B: only its last dwell carries it, and it
+    # holds B against the part's weight (8.5 kg there would be over the limits: see the bad cycles above)
+    sc = _cycle(f"{{ joints = {A} }}, {{ joints = {B}, pick = 2.0, dwell = 0.5 }}")
+    pr = sc.problem
+    x = _x(pr)
+    ev = pr.evaluate(x, refine="all")
+    held = np.abs(pr.hold_torque[1])
+    (move,) = pr.move_evaluations(x)
+    assert held[2] > move.peak_torque[0][2]  # the premise
+    assert ev.peak_torque[0][2] == held[2]
+    arrival = move.cycle_time[0]
+    assert ev.peak_time[0][2] == pytest.approx(arrival, abs=1e-12)
+    assert pr.segments(x)[-1].kind == "dwell" and pr.segments(x)[-1].start == pytest.approx(arrival, abs=1e-12)

@@ -250,12 +250,16 @@ class CycleProblem(CycleLimits):
         peak = np.take_along_axis(peaks, which[:, None, :], axis=1)[:, 0]
         peak_time = np.take_along_axis(times, which[:, None, :], axis=1)[:, 0]
         sampled = np.max(np.stack([ev.sampled_peak for ev in evs], axis=1), axis=1)
-        hold = np.abs(self.hold_torque[self.dwell > 0])  # a dwell's torque is its stop's gravity torque
-        if hold.size:
-            top = hold.max(axis=0)
-            peak = np.maximum(peak, top)
+        durations = np.stack([ev.cycle_time for ev in evs], axis=1)  # (p, m)
+        held = np.flatnonzero(self.dwell > 0)
+        if held.size:  # a dwell's torque is its stop's gravity torque, from the arm's arrival there
+            hold = np.abs(self.hold_torque[held])  # (h, n)
+            top, at = hold.max(axis=0), held[hold.argmax(axis=0)]
+            arrival = np.concatenate([starts - self.dwell[:-1], (starts[:, -1] + durations[:, -1])[:, None]], axis=1)
+            wins = top > peak
+            peak, peak_time = np.where(wins, top, peak), np.where(wins, arrival[:, at], peak_time)
             sampled = np.maximum(sampled, top)
-        cycle_time = np.sum(np.stack([ev.cycle_time for ev in evs], axis=1), axis=1) + float(np.sum(self.dwell))
+        cycle_time = np.sum(durations, axis=1) + float(np.sum(self.dwell))
         sigma = np.concatenate([ev.sigma for ev in evs] + [(cycle_time - self.cycle_cap)[:, None]], axis=1)
         return Evaluation(x=np.concatenate(parts, axis=1), f=f, P=total_p, sigma=sigma,
                           cycle_time=cycle_time, peak_torque=peak, peak_time=peak_time,

@@ -166,8 +166,15 @@ def cycle_problem(t: dict, arm: Arm, q_stops: list[np.ndarray], stops: list[dict
     if fastest > cap:
         raise ScenarioError("limits.cycle_time", f"the cycle needs at least {fastest:.4g} s at the velocity "
                             f"limits, dwells included, more than the cap of {cap:g} s")
-    return CycleProblem(arm=arm, moves=tuple(moves), stops=tuple(stops[k]["name"] for k in order),
-                        dwell=np.array(dwell), hold_payload=np.array(carry.holds), cycle_cap=cap)
+    problem = CycleProblem(arm=arm, moves=tuple(moves), stops=tuple(stops[k]["name"] for k in order),
+                           dwell=np.array(dwell), hold_payload=np.array(carry.holds), cycle_cap=cap)
+    limit = problem.effective_torque_limit
+    for k, (tau, hold) in enumerate(zip(np.abs(problem.hold_torque), carry.holds, strict=True)):
+        j = int(np.argmax(tau - limit))
+        if dwell[k] > 0 and tau[j] > limit[j]:  # holding still there is not a move's to keep within the limits
+            raise ScenarioError(f"cycle.stops[{order[k]}]", f"holding {hold:g} kg here needs |M{j + 1}| = "
+                                f"{tau[j]:.4g} N·m, over its limit of {limit[j]:.4g} N·m")
+    return problem
 
 
 def cycle_table(t: dict, stops: list[dict], q_stops: list[np.ndarray]) -> dict:
