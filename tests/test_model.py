@@ -10,20 +10,30 @@ import mujoco
 import numpy as np
 import pytest
 
+from workcycle.optimizer.arm.dynamics import inverse_dynamics
 from workcycle.optimizer.arm.kinematics import end_effector, joint_positions
 from workcycle.optimizer.arm.params import PAPER_ARM, ArmParams
 from workcycle.optimizer.base.errors import InputError
+from workcycle.sim.plant.chain_model import chain_from_model
+from workcycle.sim.plant.chain_plant import PAYLOAD_BODY
 from workcycle.sim.plant.mjcf import (
     ARM_XML,
-    arm_from_mjcf,
-    params_from_mjcf,
+    compile_file,
+    paper_arm,
+    paper_spec,
     params_from_model,
     torque_limits_from_model,
 )
-from workcycle.sim.plant.model import Plant, build_model
+from workcycle.sim.plant.model import Plant, build_model, mujoco_inverse
 
 # Geometry computed by MuJoCo and by the closed-form kinematics agree to round-off [m].
 _POSITION_ROUNDOFF = 1e-12
+# MuJoCo's inverse dynamics and the closed form agree to round-off, relative to the largest torque.
+_TORQUE_ROUNDOFF = 1e-9
+
+
+def _params_of_file(path) -> ArmParams:
+    return params_from_model(compile_file(path))
 
 
 @pytest.fixture(scope="module")
@@ -102,14 +112,22 @@ def _random_arm(rng) -> ArmParams:
 
 
 def test_round_trip_of_random_arms():
+    """The paper's file with an arm's numbers written in reads back as that arm, to the bit; the
+    plant built from it has the arm's dynamics (the analytic model's to round-off) and limits."""
     rng = np.random.default_rng(7)
     for _ in range(20):
         p = _random_arm(rng)
         limits = rng.uniform(1.0, 100.0, 3)
+        written = paper_spec(ARM_XML, p, limits).compile()
+        assert params_from_model(written) == p.replace(payload=0.0)
+        np.testing.assert_array_equal(torque_limits_from_model(written), limits)
         m = build_model(p, limits, timestep=0.002)
-        assert params_from_model(m) == p
-        np.testing.assert_array_equal(torque_limits_from_model(m), limits)
+        np.testing.assert_array_equal(m.actuator_ctrlrange, np.column_stack([-limits, limits]))
         assert m.opt.timestep == 0.002
+        q, qd, qdd = (rng.uniform(-2.0, 2.0, (8, 3)) for _ in range(3))
+        tau = inverse_dynamics(q, qd, qdd, p)
+        np.testing.assert_allclose(mujoco_inverse(m, q, qd, qdd), tau, rtol=_TORQUE_ROUNDOFF,
+                                   atol=_TORQUE_ROUNDOFF * np.abs(tau).max())
 
 
 def test_build_model_applies_plant_effects_and_moves_the_geometry():
@@ -119,15 +137,15 @@ def test_build_model_applies_plant_effects_and_moves_the_geometry():
     np.testing.assert_array_equal(m.dof_damping, [0.1, 0.2, 0.3])
     np.testing.assert_array_equal(m.dof_frictionloss, [0.05, 0.05, 0.05])
     np.testing.assert_array_equal(m.dof_armature, [0.0, 0.01, 0.02])
-    assert m.body("payload").mass[0] == 3.0
+    # The payload is a point mass at the end effector, as on any robot's plant.
+    assert m.body(PAYLOAD_BODY).mass[0] == 3.0 and m.body("payload").mass[0] == 0.0
+    np.testing.assert_array_equal(m.body(PAYLOAD_BODY).pos, [0.0, 0.0, 0.0])
     # The capsules follow the new lengths: link 3's runs from its joint to the payload.
     g = m.geom("link3_visual")
     assert g.size[1] == pytest.approx(0.4)  # half-length of a 0.8 m capsule
     np.testing.assert_allclose(g.pos, [0.0, 0.0, 0.4])
-    # Such a plant is no longer the analytic model, and says so.
-    message = "joint 'j1': damping must be 0 (the analytic model has none), got 0.1"
-    with pytest.raises(InputError, match=re.escape(message)):
-        params_from_model(m)
+    # Such a plant is no longer the analytic model: its chain carries the effects.
+    np.testing.assert_array_equal(chain_from_model(m, "ee").damping, [0.1, 0.2, 0.3])
 
 
 def test_an_inertia_mujoco_would_refuse_is_rejected_first():
@@ -192,7 +210,7 @@ def _edited(tmp_path: Path, old: str, new: str) -> Path:
 def test_bad_mjcf_is_rejected_with_an_exact_message(tmp_path, old, new, message):
     path = _edited(tmp_path, old, new)
     with pytest.raises(InputError) as err:
-        params_from_mjcf(path)
+        _params_of_file(path)
     assert str(err.value) == message
     # The field is the MJCF element the message names, the reason the rest.
     assert message == f"{err.value.field}: {err.value.reason}"
@@ -234,7 +252,7 @@ def test_build_model_hands_out_copies_that_a_caller_may_change(tmp_path):
         spec.joint(name).damping = [0.1, 0.0, 0.0]
     direct = spec.compile()
     np.testing.assert_array_equal(again.dof_damping, direct.dof_damping)
-    np.testing.assert_array_equal(again.body_mass, direct.body_mass)
+    np.testing.assert_array_equal(again.body_subtreemass[:4], direct.body_subtreemass[:4])
     # An edited MJCF is read again, not served from the cache.
     path = _edited(tmp_path, '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>',
                    '<inertial pos="0 0 0" mass="2" diaginertia="0 0 0"/>')
@@ -247,12 +265,12 @@ def test_build_model_hands_out_copies_that_a_caller_may_change(tmp_path):
 
 def test_unreadable_mjcf_is_rejected_on_one_line(tmp_path):
     with pytest.raises(InputError, match=r"^path: no such file '.*nothere\.xml'$") as err:
-        params_from_mjcf(tmp_path / "nothere.xml")
+        _params_of_file(tmp_path / "nothere.xml")
     assert err.value.field == "path"
     p = tmp_path / "broken.xml"
     p.write_text("<mujoco><worldbody><body></worldbody></mujoco>", encoding="utf-8")
     with pytest.raises(ValueError) as err:
-        params_from_mjcf(p)
+        _params_of_file(p)
     assert str(err.value).startswith("broken.xml: not a valid MuJoCo model: XML parse error")
     assert "\n" not in str(err.value)
 
@@ -298,7 +316,7 @@ def test_the_arm_read_from_mjcf_satisfies_the_scenario_fields():
     """What an MJCF gives passes the same checks as the scenario fields it becomes."""
     from workcycle.optimizer.config.schema import FIELDS, check_value
 
-    arm, limits = arm_from_mjcf(ARM_XML)
+    arm, limits = paper_arm(ARM_XML)
     for key, value in (("lengths", list(arm.lengths)), ("masses", list(arm.masses)), ("com", list(arm.com)),
                        ("inertia", [list(r) for r in arm.inertia]), ("payload", arm.payload),
                        ("gravity", arm.gravity)):
@@ -318,5 +336,5 @@ def test_mjcf_values_beyond_the_scenario_bounds_name_their_element(tmp_path, old
     p = tmp_path / "arm.xml"
     p.write_text(text.replace(old, new), encoding="utf-8")
     with pytest.raises(InputError) as e:
-        arm_from_mjcf(p)
+        paper_arm(p)
     assert e.value.field == field and e.value.reason.startswith("must be <=")

@@ -22,9 +22,9 @@ from workcycle.optimizer.arm.params import ArmParams, dynamics_coefficients
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 
-__all__ = ["BACKENDS", "Arm", "box_rows", "check_arm", "end_effector", "gravity_torque", "inverse_dynamics",
-           "joint_effects", "kernel_plant", "link_inertials", "mass_matrix", "row_torques", "skeleton",
-           "torque_backend", "without", "worst_case"]
+__all__ = ["BACKENDS", "Arm", "box_rows", "check_arm", "closed_form", "end_effector", "gravity_torque",
+           "inverse_dynamics", "joint_effects", "kernel_plant", "link_inertials", "mass_matrix", "row_torques",
+           "skeleton", "torque_backend", "without", "worst_case"]
 
 #: The torque back ends, by the names of their kernels (workcycle.optimizer.kernels).
 BACKENDS = ("closed_form", "chain")
@@ -104,6 +104,14 @@ def torque_backend(arm: Arm) -> str:
     """The kernel whose torque block computes the arm's torques (one of :data:`BACKENDS`): the
     closed form for the paper's 3R arm, the recursive Newton-Euler passes for any other chain."""
     return "closed_form" if isinstance(arm, ArmParams) else "chain"
+
+
+def closed_form(arm: Arm) -> bool:
+    """Whether the arm is the paper's 3R arm in closed form (:func:`torque_backend`), whose
+    numbers (ArmParams) are the scenario's own and are written into its MJCF, and for which the
+    3R's own tools exist (inverse kinematics by reach and elbow, the spline's exact polish); a
+    chain's numbers are those its MJCF gives."""
+    return torque_backend(arm) == "closed_form"
 
 
 def box_rows(box: Uncertainty, arm: Arm):

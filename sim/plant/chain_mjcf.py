@@ -32,12 +32,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from workcycle.optimizer.arm.backend import Arm, closed_form
 from workcycle.optimizer.arm.chain import Chain
+from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import mjcf_files
 from workcycle.optimizer.base.values import frozen, one_line
 from workcycle.optimizer.config.schema import in_range
 from workcycle.sim.plant.chain_model import chain_from_model, chain_joints
+from workcycle.sim.plant.mjcf import paper_spec
 from workcycle.sim.plant.torque_plant import torque_driven
 
 __all__ = ["Request", "Robot", "driven_model", "driven_robot", "load_spec", "read_robot", "robot_from_model",
@@ -55,12 +58,16 @@ class Request:
       lock: robot.lock, (joint name, value) pairs [rad or m] of joints off the chain.
       torque_limit: limits.torque per chain joint [N·m], used where the file gives a joint no
         limit; None: not given.
+      numbers: the 3R arm's numbers, payload 0, written into a file of the paper's layout before
+        it is read (:func:`workcycle.sim.plant.mjcf.paper_spec`, torque_limit its motors'); None:
+        the file as it comes.
     """
 
     site: str = ""
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     lock: tuple[tuple[str, float], ...] = ()
     torque_limit: tuple[float, ...] | None = None
+    numbers: ArmParams | None = None
 
     @classmethod
     def of(cls, site: str = "", offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> Request:
@@ -70,10 +77,14 @@ class Request:
                    lock=tuple((str(k), float(v)) for k, v in dict(lock).items()),
                    torque_limit=None if torque_limit is None else tuple(float(v) for v in np.atleast_1d(torque_limit)))
 
-    @property
-    def plain(self) -> bool:
-        """True when only the site is asked for (no offset, lock or torque limits)."""
-        return not any(self.offset) and not self.lock and self.torque_limit is None
+    @classmethod
+    def for_arm(cls, arm: Arm, site: str = "", offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> Request:
+        """How the plant of an arm is read from its file: a chain's file as it comes, or, for the
+        3R arm in closed form, the paper's file with the arm's numbers written in."""
+        request = cls.of(site, offset, lock, torque_limit)
+        if closed_form(arm):
+            return dataclasses.replace(request, numbers=arm.replace(payload=0.0))
+        return request
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -170,8 +181,12 @@ def driven_robot(model: mujoco.MjModel, plant, path: str | Path, request: Reques
 
 
 def driven_model(path: str | Path, request: Request, source: str = "robot.mjcf"):
-    """The compiled torque-driven model of a robot file and its :class:`TorquePlant`."""
-    spec = load_spec(path, source)
+    """The compiled torque-driven model of a robot file and its :class:`TorquePlant` (the file
+    with request.numbers written in, if given)."""
+    if request.numbers is None:
+        spec = load_spec(path, source)
+    else:
+        spec = paper_spec(path, request.numbers, request.torque_limit)
     plant = torque_driven(spec, site=request.site, offset=request.offset, lock=dict(request.lock),
                           torque_limit=request.torque_limit, source=source)
     try:

@@ -1,6 +1,7 @@
-"""The MuJoCo model of a serial arm's plant: :func:`build_chain_model` loads the robot's own MJCF
-(:mod:`workcycle.sim.plant.chain_mjcf`) with :class:`mujoco.MjSpec` and applies, in code and never by
-editing XML, what a scenario sets: the payload (a point mass at the end-effector site), the time
+"""The one builder of a plant's MuJoCo model, for every arm: :func:`build_chain_model` loads the
+robot's own MJCF (:mod:`workcycle.sim.plant.chain_mjcf`; the paper's with the 3R arm's numbers
+written in, :func:`workcycle.sim.plant.mjcf.paper_spec`) with :class:`mujoco.MjSpec` and applies, in
+code and never by editing XML, what a scenario sets: the payload (a point mass at the end-effector site), the time
 step, the integrator, and the plant effects the analytic model leaves out (joint damping, dry
 friction, rotor armature).
 
@@ -117,9 +118,9 @@ def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrat
     effects += (scales,)
     signature = mjcf_signature(robot.mjcf)
     # repr keeps every float exactly (and -0.0 apart from 0.0), so equal keys give equal models.
-    key = repr((payload, timestep, integrator, effects))
-    model, read = _compiled(str(robot.mjcf), robot.request or Request(site=robot.site), signature, key, payload,
-                            timestep, integrator, effects)
+    request = robot.request or Request(site=robot.site)
+    key = repr((request, payload, timestep, integrator, effects))
+    model, read = _compiled(str(robot.mjcf), request, signature, key, payload, timestep, integrator, effects)
     if not same_robot(read, robot):
         raise InputError("robot.mjcf", f"{str(robot.mjcf)!r} no longer describes the robot read from it "
                          "(the file has changed): read it again")

@@ -1,11 +1,13 @@
-"""Reading the arm from MJCF: whether a compiled MuJoCo model is the paper's chain, and the
-analytic :class:`workcycle.optimizer.arm.params.ArmParams` and torque limits it describes.
+"""The paper's layout in MJCF, both ways: recognised in a file (:func:`paper_arm`, the fast
+path's :class:`workcycle.optimizer.arm.params.ArmParams` and torque limits), and written into its
+spec (:func:`paper_spec`, a scenario's numbers for the 3R arm).
 
 :func:`params_from_model` reads every quantity by name (``model.joint("j2")``,
 ``model.body("link3")``, ``model.actuator("m2")``) and rejects, with a one-line
 :class:`~workcycle.optimizer.base.errors.InputError` naming the element, a model that is not this chain.
-:func:`workcycle.sim.plant.model.build_model` goes the other way, so the MJCF in ``assets/arm.xml`` and
-the analytic model cannot drift apart silently.
+:func:`paper_spec` goes the other way, so the MJCF in ``assets/arm.xml`` and the analytic model
+cannot drift apart silently. The spec it writes is then read and built like any robot's file
+(:func:`workcycle.sim.plant.chain_mjcf.driven_model`, :func:`workcycle.sim.plant.chain_plant.build_chain_model`).
 
 The chain (spec §1): bodies ``link1`` (child of the world, at the origin), ``link2`` at
 (0, 0, l1) in link1, ``link3`` at (0, 0, l2) in link2 and ``payload`` (no joint, a point mass) at
@@ -17,13 +19,16 @@ The chain (spec §1): bodies ``link1`` (child of the world, at the origin), ``li
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
+import math
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from workcycle.optimizer.arm.params import ArmParams
+from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import mjcf_files
 from workcycle.optimizer.base.values import fmt_numbers, one_line
@@ -36,10 +41,10 @@ __all__ = [
     "JOINTS",
     "LINKS",
     "PAYLOAD",
-    "arm_from_mjcf",
     "compile_file",
+    "paper_arm",
     "paper_layout",
-    "params_from_mjcf",
+    "paper_spec",
     "params_from_model",
     "torque_limits_from_model",
 ]
@@ -315,21 +320,92 @@ def paper_layout(model: mujoco.MjModel) -> bool:
     return True
 
 
-def params_from_mjcf(path: str | Path) -> ArmParams:
-    """Compile an MJCF file and read the arm from it (see :func:`params_from_model`).
+def paper_arm(path: str | Path, site: str = "", offset=(0.0, 0.0, 0.0), lock=()) -> tuple[ArmParams, np.ndarray] | None:
+    """The fast path's arm and torque limits (3,) [N·m] of an MJCF file, or None: the one place
+    that recognises the paper's layout. A file of that layout (:func:`paper_layout`), asked for
+    without a site or with its own (``ee``) and no offset or lock, is the 3R arm in closed form and
+    must then be that arm (:func:`params_from_model`, :func:`torque_limits_from_model`); any other
+    file is read as a chain only.
 
     Raises:
-      ValueError: the file is missing, not a MuJoCo model, or not a chain of this shape; the
-        message is one line.
+      InputError: the file is missing or not a MuJoCo model, or it is of the paper's layout but
+        not the arm; one line naming the element.
     """
-    return params_from_model(compile_file(path))
-
-
-def arm_from_mjcf(path: str | Path) -> tuple[ArmParams, np.ndarray]:
-    """The arm and the motors' torque limits (3,) [N·m] of an MJCF file, compiled once.
-
-    Raises:
-      ValueError: as :func:`params_from_mjcf` and :func:`torque_limits_from_model`.
-    """
+    if site not in ("", EE_SITE) or any(offset) or lock:
+        return None
     model = compile_file(path)
+    if not paper_layout(model):
+        return None
     return params_from_model(model), torque_limits_from_model(model)
+
+
+#: MJCF files of the paper's layout kept parsed (each a few tens of kB).
+_SPEC_CACHE = 8
+
+
+@functools.lru_cache(maxsize=_SPEC_CACHE)
+def _base_spec(source: str, content: bytes) -> tuple[mujoco.MjSpec, ArmParams]:
+    """The parsed MJCF and the arm it describes; content (the file's bytes) is only the cache key,
+    so that an edited file is read again. Never edit the spec returned: copy it."""
+    name = Path(source).name
+    try:
+        spec = mujoco.MjSpec.from_file(source)
+    except ValueError as e:
+        raise InputError(name, f"not a valid MuJoCo model: {one_line(e)}") from None
+    # The starting model must already be this chain: then every field paper_spec sets exists.
+    try:
+        template = spec.compile()
+    except ValueError as e:
+        raise InputError(name, f"MuJoCo cannot compile it: {one_line(e)}") from None
+    return spec, params_from_model(template)
+
+
+def _rescale_link_geoms(body: mujoco.MjsBody, old: float, new: float) -> None:
+    """Stretch the capsules drawn along a link's z axis from length old to new."""
+    for g in body.geoms:
+        ft = np.asarray(g.fromto, dtype=float)
+        if np.all(np.isfinite(ft)) and not np.any(ft[[0, 1, 3, 4]]):
+            ft[[2, 5]] *= new / old
+            g.fromto = ft
+
+
+def paper_spec(path: str | Path, arm: ArmParams, torque_limit=None) -> mujoco.MjSpec:
+    """The spec of an MJCF file of the paper's layout with an arm's numbers written in, a copy of
+    its own: lengths, masses, centres of mass, inertias and gravity, and the motors' control and
+    force ranges (torque_limit: (3,) [N·m]; None keeps the file's). The payload body is left
+    massless: the plant builder adds the payload at the end effector, as for any robot.
+
+    Raises:
+      InputError: the file is missing, unusable or not of the paper's layout (one line).
+    """
+    source = Path(path)
+    content = files.read_bytes(source, "robot.mjcf", files.MAX_MJCF_BYTES)  # the one file guard
+    base, old = _base_spec(str(source), content)
+    spec = base.copy()
+    spec.option.gravity = [0.0, 0.0, -arm.gravity]
+    links = [spec.body(name) for name in LINKS]
+    distal = links[1:] + [spec.body(PAYLOAD)]
+    for i, (link, child) in enumerate(zip(links, distal, strict=True)):
+        link.explicitinertial = True
+        link.mass = arm.masses[i]
+        link.ipos = [0.0, 0.0, arm.com[i]]
+        link.iquat = [1.0, 0.0, 0.0, 0.0]
+        link.fullinertia = [math.nan] + [0.0] * 5
+        link.inertia = list(arm.inertia[i])
+        child.pos = [0.0, 0.0, arm.lengths[i]]
+        _rescale_link_geoms(link, old.lengths[i], arm.lengths[i])
+    payload = spec.body(PAYLOAD)
+    payload.explicitinertial = True
+    payload.mass = 0.0
+    payload.ipos = [0.0, 0.0, 0.0]
+    payload.inertia = [0.0, 0.0, 0.0]
+    if torque_limit is not None:
+        limits = np.asarray(torque_limit, dtype=float).reshape(-1)
+        if limits.size not in (1, len(ACTUATORS)):
+            raise InputError("limits.torque", f"expected a scalar or {len(ACTUATORS)} values, one per joint, "
+                             f"got {limits.size}")
+        for name, limit in zip(ACTUATORS, np.broadcast_to(limits, (len(ACTUATORS),)).tolist(), strict=True):
+            a = spec.actuator(name)
+            a.ctrlrange = [-limit, limit]
+            a.forcerange = [-limit, limit]
+    return spec
