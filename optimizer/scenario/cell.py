@@ -13,7 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from workcycle.optimizer.arm.backend import Arm
+from workcycle.optimizer.arm.backend import Arm, closed_form
 from workcycle.optimizer.arm.kinematics import UnreachableError, inverse_kinematics
 from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError, ScenarioError
@@ -82,7 +82,7 @@ def _arm_from_file(t: dict, given: set, mjcf: Path, reader: RobotReader | None) 
     if ("robot", "payload") in given:
         arm = arm.replace(payload=robot["payload"])
     robot["payload"] = arm.payload
-    if isinstance(arm, ArmParams):
+    if closed_form(arm):
         robot.update(lengths=list(arm.lengths), masses=list(arm.masses), com=list(arm.com),
                      inertia=[list(r) for r in arm.inertia], gravity=arm.gravity)
     else:  # a chain's numbers are the file's; the resolved table keeps only what names them
@@ -129,7 +129,7 @@ def resolve_point(where: str, spec: dict, arm: Arm, mjcf: Path | None, site: str
             raise ScenarioError(what, f"expected {n} angles, one per joint of the arm, got {q.size}")
         return q
     if "reach" in spec:
-        if not isinstance(arm, ArmParams):
+        if not closed_form(arm):
             raise ScenarioError(where, "reach and elbow choose a branch of the paper's 3R arm; for this "
                                 f"arm give near = [{n} angles], a configuration near the one wanted")
         try:

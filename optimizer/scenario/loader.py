@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workcycle.optimizer.arm.backend import Arm, link_inertials
+from workcycle.optimizer.arm.backend import Arm, closed_form, link_inertials
 from workcycle.optimizer.arm.chain import JOINT_EFFECTS, Chain
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError, ScenarioError
@@ -250,7 +250,7 @@ def _resolved(t: dict, q_a: np.ndarray, q_b: np.ndarray, arm: Arm, mjcf: Path | 
     resolved.update(t[""])
     resolved["task"] = {"start": {"joints": [float(a) for a in q_a]},
                         "end": {"joints": [float(a) for a in q_b]}}
-    if isinstance(arm, Chain):  # a chain's numbers are its file's: the table names the file
+    if not closed_form(arm):  # a chain's numbers are its file's: the table names the file
         resolved["robot"] = {"mjcf": str(mjcf), "site": t["robot"]["site"], "payload": arm.payload,
                              "base": t["robot"]["base"]}
         for key, value in (("offset", t["robot"]["offset"]), ("lock", t["robot"]["lock"])):
@@ -277,7 +277,7 @@ def resolved_with_mjcf(scenario: Scenario, mjcf: str) -> dict:
         raise InputError("robot.mjcf", f"scenario {scenario.name} does not read its arm from an MJCF")
     table = {s: (dict(v) if isinstance(v, dict) else v) for s, v in scenario.resolved.items()}
     robot = {"mjcf": mjcf}
-    if isinstance(scenario.problem.arm, Chain):
+    if not closed_form(scenario.problem.arm):
         for key in ("site", "offset", "lock"):
             if key in scenario.resolved["robot"]:
                 robot[key] = scenario.resolved["robot"][key]
@@ -397,6 +397,6 @@ def fingerprint(scenario: Scenario) -> str:
     # before the field existed, and its result files stay valid.)
     table = {s: {k: v for k, v in sorted(scenario.resolved[s].items()) if (s, k) != ("robot", "mjcf")}
              for s in sections}
-    if isinstance(scenario.problem.arm, Chain):  # the numbers of a chain read from its file
+    if not closed_form(scenario.problem.arm):  # the numbers of a chain read from its file
         table["robot"]["chain_sha256"] = _chain_digest(scenario.problem.arm)
     return hashlib.sha256(to_toml(table).encode("utf-8")).hexdigest()

@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from workcycle.optimizer.arm.backend import closed_form
 from workcycle.optimizer.arm.dynamics import torque_from_trig
-from workcycle.optimizer.arm.params import ArmParams, dynamics_coefficients
+from workcycle.optimizer.arm.params import dynamics_coefficients
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.motion import spline
 from workcycle.optimizer.problem.objective import TORQUE_ROUNDOFF
@@ -57,7 +58,7 @@ class PolishGrid:
     exact derivatives (see the module's docstring). Closed-form 3R arms, nominal plant."""
 
     def __init__(self, problem, n_intervals: int):
-        if not isinstance(problem.arm, ArmParams) or not problem.uncertainty.empty:
+        if not closed_form(problem.arm) or not problem.uncertainty.empty:
             raise InputError("motion.model", "the spline's polish needs the 3R arm in closed form and no "
                              "[uncertainty] box")
         self.problem = problem

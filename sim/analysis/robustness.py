@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workcycle.optimizer.arm.params import ArmParams
+from workcycle.optimizer.arm.backend import closed_form
 from workcycle.optimizer.arm.uncertainty import Uncertainty
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.config.schema import FIELDS
@@ -114,7 +114,7 @@ def _scaled(plant: Plant, payload: float, scales, **effects) -> Plant:
     scales = np.asarray(scales, dtype=float)
     if not np.any(scales != 1.0):
         return dataclasses.replace(plant, arm=arm, **effects)
-    if isinstance(arm, ArmParams):
+    if closed_form(arm):
         arm = arm.replace(masses=tuple(m * s for m, s in zip(arm.masses, scales, strict=True)),
                           inertia=tuple(tuple(v * s for v in row) for row, s in zip(arm.inertia, scales, strict=True)))
         return dataclasses.replace(plant, arm=arm, **effects)

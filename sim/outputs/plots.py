@@ -37,7 +37,6 @@ from pathlib import Path
 import numpy as np
 
 from workcycle.optimizer.arm import backend as arm_model
-from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.swarm import IterLog
@@ -201,7 +200,7 @@ def _fig8(scenario, replay, title):
         ax.plot(planned[:, a], planned[:, b], color="#1f77b4", lw=4, alpha=0.35, label="end effector, planned")
         ax.plot(simulated[:, a], simulated[:, b], color="#1f77b4", lw=1.2, label="end effector, simulated")
         ax.plot(last_joint[:, a], last_joint[:, b], color="#ff7f0e", lw=1.2, label=f"joint {n}, simulated")
-        if isinstance(arm, ArmParams):  # the paper's arm: joint 2 sits still on top of the column
+        if arm_model.closed_form(arm):  # the paper's arm: joint 2 sits still on top of the column
             ax.plot(pose_a[1, a], pose_a[1, b], "s", color="#2ca02c", ms=6, label="joint 2 (fixed)")
         for pose, name in ((pose_a, "A"), (pose_b, "B")):
             ax.plot(pose[-1, a], pose[-1, b], "o", color=_LIMIT_COLOR, ms=7)
