@@ -37,7 +37,8 @@ import mujoco
 import numpy as np
 
 from workcycle.optimizer.base.errors import InputError
-from workcycle.sim.plant.mjcf import fmt_numbers, in_range, one_line
+from workcycle.optimizer.base.values import fmt_numbers, one_line
+from workcycle.optimizer.config.schema import in_range
 
 __all__ = ["EE_SITE", "MOTOR_PREFIX", "TorquePlant", "lock_values", "torque_driven"]
 

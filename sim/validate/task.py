@@ -21,8 +21,8 @@ import mujoco
 import numpy as np
 
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.values import fmt_numbers
 from workcycle.optimizer.scenario.loader import Scenario
-from workcycle.sim.plant.mjcf import fmt_numbers
 from workcycle.sim.plant.model import Plant
 
 __all__ = ["RANGE_TOLERANCE", "SEGMENT_SAMPLES", "check_task", "contacts_at"]
