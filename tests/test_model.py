@@ -338,3 +338,30 @@ def test_mjcf_values_beyond_the_scenario_bounds_name_their_element(tmp_path, old
     with pytest.raises(InputError) as e:
         paper_arm(p)
     assert e.value.field == field and e.value.reason.startswith("must be <=")
+
+
+def test_the_paper_plant_steps_as_the_files_own_model_to_the_bit():
+    """The one builder's plant of the 3R arm (payload a body of its own at ee, the harness's
+    motors) moves exactly as arm.xml compiled with the same numbers set in place (payload in
+    its payload body, the file's motors), contacts and clamped drives included."""
+    arm = PAPER_ARM.replace(payload=2.7, masses=(0.9, 1.3, 0.8))
+    limits = (10.0, 50.0, 30.0)
+    built = build_model(arm, limits, 0.001)
+    spec = mujoco.MjSpec.from_file(str(ARM_XML))
+    for name, mass in zip(("link1", "link2", "link3", "payload"), (*arm.masses, arm.payload), strict=True):
+        spec.body(name).mass = mass
+    direct = spec.compile()
+    rng = np.random.default_rng(5)
+    d0, d1 = mujoco.MjData(direct), mujoco.MjData(built)
+    mujoco.mj_resetDataKeyframe(direct, d0, direct.key("home").id)
+    mujoco.mj_resetDataKeyframe(built, d1, built.key("home").id)
+    contacts = 0
+    for _ in range(2000):
+        d0.ctrl[:] = d1.ctrl[:] = rng.uniform(-1.2, 1.2, 3) * np.array(limits)  # beyond the limits too
+        mujoco.mj_step(direct, d0)
+        mujoco.mj_step(built, d1)
+        contacts = max(contacts, d0.ncon)
+    assert contacts > 0  # the arm did touch the floor or itself
+    np.testing.assert_array_equal(d1.qpos, d0.qpos)
+    np.testing.assert_array_equal(d1.qvel, d0.qvel)
+    np.testing.assert_array_equal(d1.actuator_force, d0.actuator_force)

@@ -43,8 +43,8 @@ from workcycle.sim.plant.chain_model import chain_from_model, chain_joints
 from workcycle.sim.plant.mjcf import paper_spec
 from workcycle.sim.plant.torque_plant import torque_driven
 
-__all__ = ["Request", "Robot", "driven_model", "driven_robot", "load_spec", "read_robot", "robot_from_model",
-           "same_robot"]
+__all__ = ["Request", "Robot", "driven_model", "driven_robot", "load_spec", "read_driven", "read_robot",
+           "robot_from_model", "same_robot"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,11 +165,16 @@ def read_robot(path: str | Path, site: str | Request = "", *, source: str = "rob
         the tool can use; one line naming the element, e.g. field "robot.mjcf: joint 'elbow'",
         reason "must be a hinge, got SLIDE".
     """
-    request = site if isinstance(site, Request) else Request(site=site)
+    return read_driven(path, site if isinstance(site, Request) else Request(site=site), source)[2]
+
+
+def read_driven(path: str | Path, request: Request, source: str = "robot.mjcf"):
+    """:func:`read_robot` with what it reads from: (the compiled torque-driven model, its
+    :class:`TorquePlant`, the :class:`Robot`)."""
     if not isinstance(request.site, str):
         raise InputError(f"{source}: site", f"expected a site's name, got {request.site!r}")
     model, plant = driven_model(path, request, source)
-    return driven_robot(model, plant, path, request, source)
+    return model, plant, driven_robot(model, plant, path, request, source)
 
 
 def driven_robot(model: mujoco.MjModel, plant, path: str | Path, request: Request,

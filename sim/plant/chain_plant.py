@@ -25,7 +25,7 @@ import numpy as np
 from workcycle.optimizer.base import files
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, one_line, per_joint
-from workcycle.sim.plant.chain_mjcf import Request, Robot, driven_model, driven_robot, read_robot, same_robot
+from workcycle.sim.plant.chain_mjcf import Request, Robot, read_driven, same_robot
 
 __all__ = ["INTEGRATORS", "PAYLOAD_BODY", "build_chain_model", "mjcf_signature", "read_robot_cached"]
 
@@ -67,13 +67,14 @@ def read_robot_cached(path: str | Path, request: Request) -> Robot:
     (:func:`mjcf_signature`) and request: a replay asks for its plant's robot several times, and a
     box of plants for the same one on every plant. The Robot returned is shared (it is frozen, its
     arrays read-only)."""
-    return _read(str(path), request, mjcf_signature(path))
+    return _read(str(path), request, repr(request), mjcf_signature(path))[2]
 
 
 @functools.lru_cache(maxsize=_MODEL_CACHE)
-def _read(path: str, request: Request, signature: tuple) -> Robot:
-    """read_robot of a checked path (signature: the files' content, the cache key only)."""
-    return read_robot(path, request)
+def _read(path: str, request: Request, exact: str, signature: tuple):
+    """read_driven of a checked path (exact: the request's repr, which tells -0.0 from 0.0;
+    signature: the files' content; cache keys only). Shared: never edit the spec, copy it."""
+    return read_driven(path, request)
 
 
 def build_chain_model(robot: Robot, *, payload: float, timestep: float, integrator: str = "rk4",
@@ -133,9 +134,8 @@ def _compiled(mjcf: str, request: Request, signature: tuple, key: str, payload: 
     """The model of build_chain_model's checked arguments (signature: the files' content, the
     cache key only; key: the settings' exact repr) and the robot its file describes. Never mutate
     the model returned: build_chain_model hands out copies."""
-    base, driven = driven_model(mjcf, request)
-    robot = driven_robot(base, driven, mjcf, request)
-    spec = driven.spec
+    base, driven, robot = _read(mjcf, request, repr(request), signature)
+    spec = driven.spec.copy()
     site = robot.site
     damping, frictionloss, armature, scales = effects
     spec.option.timestep = timestep

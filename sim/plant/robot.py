@@ -10,30 +10,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from workcycle.optimizer.arm.backend import Arm
-from workcycle.optimizer.base.errors import InputError
 from workcycle.sim.plant.chain_mjcf import Request, driven_model, read_robot
 from workcycle.sim.plant.ik import solve_point
 from workcycle.sim.plant.mjcf import ARM_XML, paper_arm
 
-__all__ = ["READER", "SimulatorReader", "only_site"]
-
-
-def only_site(model: mujoco.MjModel, source: str = "robot.mjcf") -> str:
-    """The name of a model's only site (the end effector when robot.site is not given)."""
-    if model.nsite == 0:
-        raise InputError(source, "has no site to be the end effector, and is not the paper's arm (joints "
-                         "j1..j3, bodies link1..link3 and payload); add a site at the tool")
-    if model.nsite > 1:
-        names = ", ".join(repr(model.site(i).name) for i in range(min(model.nsite, 8)))
-        raise InputError("robot.site", f"{source} has {model.nsite} sites ({names}); name the end effector's")
-    name = model.site(0).name
-    if not name:
-        raise InputError("robot.site", f"the only site of {source} has no name; name it")
-    return name
+__all__ = ["READER", "SimulatorReader"]
 
 
 class SimulatorReader:
