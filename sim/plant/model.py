@@ -22,7 +22,7 @@ from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.values import fmt_numbers, per_joint
 from workcycle.sim.plant.chain_mjcf import Request, Robot
-from workcycle.sim.plant.chain_plant import build_chain_model, read_robot_cached
+from workcycle.sim.plant.chain_plant import build_chain_model, payload_body, read_robot_cached
 from workcycle.sim.plant.mjcf import ARM_XML
 
 __all__ = ["Plant", "build_model", "mujoco_inverse", "without_contacts"]
@@ -116,6 +116,11 @@ class Plant:
         return build_chain_model(robot, payload=self.arm.payload, timestep=timestep, damping=self.damping,
                                  frictionloss=self.frictionloss, armature=self.armature,
                                  mass_scale=self.mass_scale, **kwargs)
+
+    def payload_body(self, model: mujoco.MjModel) -> int:
+        """The id of the body that holds the payload in a model this plant built (-1: none of its
+        own, its mass joined to the end effector's body)."""
+        return payload_body(model)
 
     def drives(self) -> tuple[np.ndarray, np.ndarray]:
         """(n,) the actuator of each joint, in joint order, and (n,) its gear: joint j's torque
