@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from workcycle.optimizer.base.errors import InputError
+from workcycle.optimizer.base.values import frozen
 from workcycle.optimizer.config.schema import defaults
 
 __all__ = ["PAPER_ARM", "ArmParams", "dynamics_coefficients"]
@@ -42,12 +43,7 @@ class ArmParams:
 
     def __post_init__(self) -> None:
         def vec3(name: str, value) -> tuple[float, float, float]:
-            arr = np.asarray(value, dtype=float)
-            if arr.shape != (3,):
-                raise InputError(name, f"expected 3 values, got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise InputError(name, "values must be finite")
-            return tuple(float(a) for a in arr)
+            return tuple(float(a) for a in frozen(name, value, (3,)))
 
         lengths = vec3("lengths", self.lengths)
         masses = vec3("masses", self.masses)

@@ -3,7 +3,9 @@ harness's torque-driven plant in memory (:func:`workcycle.sim.plant.torque_plant
 the file's actuators of any kind replaced by one motor per chain joint, the joints off the chain
 locked, the end effector placed), then checks that it is a chain the tool can use, and
 :class:`Robot` is what it reads (the chain's plain description with its joints' armature, damping
-and frictionloss, the motors and their torque limits).
+and frictionloss, the motors and their torque limits). It is the one reader of every plant: the
+paper's file too, the 3R arm's numbers written into it first (:attr:`Request.numbers`,
+:func:`workcycle.sim.plant.mjcf.paper_spec`).
 
 A usable robot is a serial chain of hinge joints from the world to the end effector
 (:func:`workcycle.sim.plant.chain_model.chain_joints`), each joint driven by its motor, and nothing
