@@ -3,7 +3,9 @@ harness's torque-driven plant in memory (:func:`workcycle.sim.plant.torque_plant
 the file's actuators of any kind replaced by one motor per chain joint, the joints off the chain
 locked, the end effector placed), then checks that it is a chain the tool can use, and
 :class:`Robot` is what it reads (the chain's plain description with its joints' armature, damping
-and frictionloss, the motors and their torque limits).
+and frictionloss, the motors and their torque limits). It is the one reader of every plant: the
+paper's file too, the 3R arm's numbers written into it first (:attr:`Request.numbers`,
+:func:`workcycle.sim.plant.mjcf.paper_spec`).
 
 A usable robot is a serial chain of hinge joints from the world to the end effector
 (:func:`workcycle.sim.plant.chain_model.chain_joints`), each joint driven by its motor, and nothing
@@ -32,16 +34,19 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from workcycle.optimizer.arm.backend import Arm, closed_form
 from workcycle.optimizer.arm.chain import Chain
+from workcycle.optimizer.arm.params import ArmParams
 from workcycle.optimizer.base.errors import InputError
 from workcycle.optimizer.base.files import mjcf_files
 from workcycle.optimizer.base.values import frozen, one_line
 from workcycle.optimizer.config.schema import in_range
 from workcycle.sim.plant.chain_model import chain_from_model, chain_joints
+from workcycle.sim.plant.mjcf import paper_spec
 from workcycle.sim.plant.torque_plant import torque_driven
 
-__all__ = ["Request", "Robot", "driven_model", "driven_robot", "load_spec", "read_robot", "robot_from_model",
-           "same_robot"]
+__all__ = ["Request", "Robot", "driven_model", "driven_robot", "load_spec", "read_driven", "read_robot",
+           "robot_from_model", "same_robot"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,12 +60,16 @@ class Request:
       lock: robot.lock, (joint name, value) pairs [rad or m] of joints off the chain.
       torque_limit: limits.torque per chain joint [N·m], used where the file gives a joint no
         limit; None: not given.
+      numbers: the 3R arm's numbers, payload 0, written into a file of the paper's layout before
+        it is read (:func:`workcycle.sim.plant.mjcf.paper_spec`, torque_limit its motors'); None:
+        the file as it comes.
     """
 
     site: str = ""
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     lock: tuple[tuple[str, float], ...] = ()
     torque_limit: tuple[float, ...] | None = None
+    numbers: ArmParams | None = None
 
     @classmethod
     def of(cls, site: str = "", offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> Request:
@@ -70,10 +79,14 @@ class Request:
                    lock=tuple((str(k), float(v)) for k, v in dict(lock).items()),
                    torque_limit=None if torque_limit is None else tuple(float(v) for v in np.atleast_1d(torque_limit)))
 
-    @property
-    def plain(self) -> bool:
-        """True when only the site is asked for (no offset, lock or torque limits)."""
-        return not any(self.offset) and not self.lock and self.torque_limit is None
+    @classmethod
+    def for_arm(cls, arm: Arm, site: str = "", offset=(0.0, 0.0, 0.0), lock=(), torque_limit=None) -> Request:
+        """How the plant of an arm is read from its file: a chain's file as it comes, or, for the
+        3R arm in closed form, the paper's file with the arm's numbers written in."""
+        request = cls.of(site, offset, lock, torque_limit)
+        if closed_form(arm):
+            return dataclasses.replace(request, numbers=arm.replace(payload=0.0))
+        return request
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -154,11 +167,16 @@ def read_robot(path: str | Path, site: str | Request = "", *, source: str = "rob
         the tool can use; one line naming the element, e.g. field "robot.mjcf: joint 'elbow'",
         reason "must be a hinge, got SLIDE".
     """
-    request = site if isinstance(site, Request) else Request(site=site)
+    return read_driven(path, site if isinstance(site, Request) else Request(site=site), source)[2]
+
+
+def read_driven(path: str | Path, request: Request, source: str = "robot.mjcf"):
+    """:func:`read_robot` with what it reads from: (the compiled torque-driven model, its
+    :class:`TorquePlant`, the :class:`Robot`)."""
     if not isinstance(request.site, str):
         raise InputError(f"{source}: site", f"expected a site's name, got {request.site!r}")
     model, plant = driven_model(path, request, source)
-    return driven_robot(model, plant, path, request, source)
+    return model, plant, driven_robot(model, plant, path, request, source)
 
 
 def driven_robot(model: mujoco.MjModel, plant, path: str | Path, request: Request,
@@ -170,8 +188,12 @@ def driven_robot(model: mujoco.MjModel, plant, path: str | Path, request: Reques
 
 
 def driven_model(path: str | Path, request: Request, source: str = "robot.mjcf"):
-    """The compiled torque-driven model of a robot file and its :class:`TorquePlant`."""
-    spec = load_spec(path, source)
+    """The compiled torque-driven model of a robot file and its :class:`TorquePlant` (the file
+    with request.numbers written in, if given)."""
+    if request.numbers is None:
+        spec = load_spec(path, source)
+    else:
+        spec = paper_spec(path, request.numbers, request.torque_limit)
     plant = torque_driven(spec, site=request.site, offset=request.offset, lock=dict(request.lock),
                           torque_limit=request.torque_limit, source=source)
     try:
