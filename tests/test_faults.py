@@ -320,12 +320,12 @@ def _stub_xvfb(folder: Path, script: str) -> dict:
 
 def _processes_under(marker: str) -> list[str]:
     """Every process on the machine whose command line holds marker (`ps`)."""
-    out = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(["ps", "-ww", "-eo", "pid=,args="], capture_output=True, text=True, check=True).stdout
     return [line for line in out.splitlines() if marker in line]
 
 
 def _children(pid: int) -> list[str]:
-    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    out = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
     return out.splitlines()
 
 
