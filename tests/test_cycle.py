@@ -256,3 +256,18 @@ def test_a_peak_held_through_a_dwell_is_timed_at_the_arrival():
     arrival = move.cycle_time[0]
     assert ev.peak_time[0][2] == pytest.approx(arrival, abs=1e-12)
     assert pr.segments(x)[-1].kind == "dwell" and pr.segments(x)[-1].start == pytest.approx(arrival, abs=1e-12)
+
+
+def test_regress_takes_a_cycles_moves(tmp_path):
+    """`workcycle regress` of a cycle compares the analytic model with MuJoCo along each move's
+    shortest synchronised motion."""
+    from workcycle.sim.analysis.regress import default_x
+
+    sc = loader.load("paper_cycle")
+    x = default_x(sc)
+    assert x.shape == (sc.problem.dim,)
+    assert sc.problem.evaluate(x).cycle_time[0] < sc.problem.horizon
+    out = subprocess.run([sys.executable, "-m", "workcycle.sim.app.cli", "regress", "paper_cycle"],
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.rstrip().endswith("verdict: passed")

@@ -8,7 +8,8 @@ is its control points q<joint>_k<knot> [rad] and its duration T [s].
 
 from __future__ import annotations
 
-__all__ = ["NEGLIGIBLE", "constraint_names", "constraint_unit", "entry_text", "entry_unit", "is_profile", "joint_count",
+__all__ = ["NEGLIGIBLE", "constraint_names", "constraint_unit", "entry_text", "entry_unit", "is_cycle", "is_profile",
+           "joint_count",
            "spline_constraint_names", "x_form", "x_names"]
 
 
@@ -63,6 +64,11 @@ def spline_constraint_names(n: int) -> tuple[str, ...]:
 def is_profile(names) -> bool:
     """Whether x's names are a velocity profile's (v1.., t1.., …), not the spline's control points."""
     return bool(names) and names[0].startswith("v")
+
+
+def is_cycle(names) -> bool:
+    """Whether x's names are a cycle's, each move's named by it (m1.v1, …, m3.t6)."""
+    return bool(names) and "." in names[0]
 
 
 def entry_unit(name: str) -> str:

@@ -42,7 +42,7 @@ import numpy as np
 
 from workcycle.optimizer.arm import backend as arms
 from workcycle.optimizer.base.errors import InputError
-from workcycle.optimizer.base.names import is_profile
+from workcycle.optimizer.base.names import is_cycle, is_profile
 from workcycle.optimizer.config.paper import PAPER_X
 from workcycle.optimizer.scenario.loader import Scenario
 from workcycle.optimizer.search.optimize import slack_map, synchronised_seeds
@@ -67,9 +67,11 @@ _DISABLED = (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_L
 def default_x(scenario) -> np.ndarray:
     """The cycle regressed when none is named: the paper's x* where it fits the scenario (6
     numbers, a cycle that ends, settling included, within the replay's horizon), else the
-    shortest synchronised motion of the problem (every joint starts at 0, all end together); for
-    a spline, a straight-line motion from A to B."""
+    shortest synchronised motion of the problem (every joint starts at 0, all end together), of
+    each move for a cycle; for a spline, a straight-line motion from A to B."""
     pr = scenario.problem
+    if is_cycle(pr.x_names):  # each move's shortest synchronised motion
+        return np.concatenate([slack_map(p)(synchronised_seeds(p, 3)[:1])[0] for p in pr.moves])
     if not is_profile(pr.x_names):  # a spline: its straight-line motion of the second duration seeded
         return spline_seeds(pr)[1]
     if pr.dim == PAPER_X.size:

@@ -58,7 +58,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from workcycle.optimizer.base.names import entry_unit, is_profile, x_names
+from workcycle.optimizer.base.names import entry_unit, is_cycle, is_profile, x_names
 from workcycle.optimizer.search.swarm import IterLog
 from workcycle.sim.recording.chart import Trace, chart_view, log_chart
 from workcycle.sim.recording.helpers import log_series
@@ -174,7 +174,7 @@ def _log_search_charts(rec, history: list[IterLog], n: int, shape_free: bool, na
     log_chart(rec, "search/chart/spread", [Trace(it, spread, "spread", GREEN)], x_name="iteration",
               y_name="swarm spread [fraction of the box]", log_y=True)
     bx = np.array([np.asarray(h.best_x, dtype=float) for h in history])
-    if names is not None and "." in names[0]:  # a cycle's: m1.v1 … — every move's, coloured by joint
+    if names is not None and is_cycle(names):  # a cycle's: m1.v1 … — every move's, coloured by joint
         joint = [int(re.search(r"(\d+)$", name).group(1)) - 1 for name in names]
         for key, group, y_name in (("velocities", "v", "best v_i of each move [rad/s]"),
                                    ("times", "t", "best t_i of each move [s]")):

@@ -32,11 +32,10 @@ def carried(problem, plant: Plant, x, t) -> np.ndarray:
 def load_changes(model, plant: Plant, mass_of: np.ndarray) -> dict[int, tuple[int, float]]:
     """step j -> (body, mass [kg]) where the payload's mass changes (at a cycle's pick or place):
     the body whose mass MuJoCo changes between steps, none for a single move."""
-    changes = np.flatnonzero(np.diff(mass_of, prepend=model.body_mass[plant.payload_body(model)]
-                                     if plant.payload_body(model) >= 0 else mass_of[0]))
+    body = plant.payload_body(model)
+    changes = np.flatnonzero(np.diff(mass_of, prepend=model.body_mass[body] if body >= 0 else mass_of[0]))
     if not changes.size:
         return {}
-    body = plant.payload_body(model)
     if body < 0:
         raise InputError("robot.mjcf", "a cycle picks and places a part at the end effector, but the model's "
                          "<compiler fusestatic> joined the payload to the site's body")
