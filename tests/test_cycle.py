@@ -271,3 +271,18 @@ def test_regress_takes_a_cycles_moves(tmp_path):
                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.rstrip().endswith("verdict: passed")
+
+
+def test_the_candidates_table_of_a_cycle_has_each_moves_entries():
+    from workcycle.sim.recording.text import candidates_markdown
+
+    pr = _cycle(f"{{ joints = {A} }}, {{ joints = {B}, pick = 2.0 }}, {{ joints = {C}, place = true }}").problem
+    x = _x(pr)
+    table = candidates_markdown([dict(index=1, x=x, f=1.5, cycle_time=2.5, feasible=True, passed=True, reasons=[])],
+                                x, pr.n, False, pr.x_names)
+    head, _, row = table.splitlines()[-3:]
+    assert head == ("| # | m1 v [rad/s] | m1 t [s] | m2 v [rad/s] | m2 t [s] | f | t_k [s] | analytic | simulation "
+                    "| reasons |")
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[0] == "1 ★" and cells[5:] == ["1.50", "2.5000", "feasible", "passed", "–"]
+    assert [float(v) for v in cells[3].split(", ")] == pytest.approx(x[pr.slices[1]][:3], rel=1e-3)

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from workcycle.optimizer.base.names import entry_text, is_profile, x_names
+from workcycle.optimizer.base.names import entry_text, entry_unit, is_cycle, is_profile, x_names
 from workcycle.sim.recording.cycle import moves_markdown
 
 __all__ = ["candidates_markdown", "search_markdown", "summary_markdown"]
@@ -40,6 +40,8 @@ def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_fr
     """
     if not cands:
         return "# Candidates\n\nNo candidates were replayed.\n"
+    if names is not None and is_cycle(names):  # a cycle: a column per move and kind of entry
+        return _cycle_candidates(cands, shown_x, names)
     if names is not None and not is_profile(names):  # the spline: a column per joint, then T
         return _spline_candidates(cands, shown_x, n, names)
     names = np.reshape(x_names(n, shape_free), (-1, n))  # one row per group: v, t (, ta, tz)
@@ -55,15 +57,35 @@ def candidates_markdown(cands: list[dict], shown_x: np.ndarray, n: int, shape_fr
     ]
     for c in cands:
         x = c["x"]
-        star = " ★" if np.array_equal(x, shown_x) else ""
-        reasons = "; ".join(str(r) for r in c["reasons"]).replace("|", "\\|") or "–"
-        cells = [_joined(x[k * n:(k + 1) * n], ".5g" if k == 0 else ".4g") if len(x) > k * n else "–"
-                 for k in range(len(groups))]
-        lines.append(
-            f"| {c['index']}{star} | {' | '.join(cells)} "
-            f"| {_fmt(c['f'], '.2f')} | {_fmt(c['cycle_time'], '.4f')} "
+        lines.append(_candidate_row(c, shown_x, [_joined(x[k * n:(k + 1) * n], ".5g" if k == 0 else ".4g")
+                                                 if len(x) > k * n else "–" for k in range(len(groups))]))
+    return "\n".join(lines) + "\n"
+
+
+def _candidate_row(c: dict, shown_x: np.ndarray, cells: list[str]) -> str:
+    """A candidate's row of the table: its index (★ where it is the replayed cycle), the cells of
+    its x, then f, t_k, the analytic and simulated verdicts and the reasons."""
+    star = " ★" if np.array_equal(c["x"], shown_x) else ""
+    reasons = "; ".join(str(r) for r in c["reasons"]).replace("|", "\\|") or "–"
+    return (f"| {c['index']}{star} | {' | '.join(cells)} | {_fmt(c['f'], '.2f')} | {_fmt(c['cycle_time'], '.4f')} "
             f"| {'feasible' if c['feasible'] else 'infeasible'} | {'passed' if c['passed'] else 'FAILED'} "
             f"| {reasons} |")
+
+
+def _cycle_candidates(cands: list[dict], shown_x: np.ndarray, names: tuple[str, ...]) -> str:
+    """The candidates' table of a cycle: for each move, its velocities [rad/s] and its start
+    times [s] (and a free shape's t_a, t_z [s]), a column each."""
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(names):  # m2.ta3 -> "m2 ta"
+        move, entry = name.split(".")
+        groups.setdefault(f"{move} {entry.rstrip('0123456789')}", []).append(i)
+    heads = [f"{g} [{entry_unit(names[idx[0]].split('.')[1])}]" for g, idx in groups.items()]
+    lines = ["# Candidates", "", f"{len(cands)} candidate(s); {sum(bool(c['passed']) for c in cands)} passed "
+             "validation. ★ marks the cycle replayed in this recording.", "",
+             f"| # | {' | '.join(heads)} | f | t_k [s] | analytic | simulation | reasons |",
+             "|---" * (len(heads) + 6) + "|"]
+    for c in cands:
+        lines.append(_candidate_row(c, shown_x, [_joined(c["x"][idx], ".4g") for idx in groups.values()]))
     return "\n".join(lines) + "\n"
 
 
@@ -76,12 +98,8 @@ def _spline_candidates(cands: list[dict], shown_x: np.ndarray, n: int, names: tu
              "| analytic | simulation | reasons |", "|---" * (n + 7) + "|"]
     for c in cands:
         x = c["x"]
-        star = " ★" if np.array_equal(x, shown_x) else ""
-        reasons = "; ".join(str(r) for r in c["reasons"]).replace("|", "\\|") or "–"
-        cells = [_joined(x[j * k:(j + 1) * k], ".4g") or "–" for j in range(n)] + [_fmt(x[-1], ".4f")]
-        lines.append(f"| {c['index']}{star} | {' | '.join(cells)} | {_fmt(c['f'], '.2f')} "
-                     f"| {_fmt(c['cycle_time'], '.4f')} | {'feasible' if c['feasible'] else 'infeasible'} "
-                     f"| {'passed' if c['passed'] else 'FAILED'} | {reasons} |")
+        lines.append(_candidate_row(c, shown_x, [_joined(x[j * k:(j + 1) * k], ".4g") or "–" for j in range(n)]
+                                    + [_fmt(x[-1], ".4f")]))
     return "\n".join(lines) + "\n"
 
 
