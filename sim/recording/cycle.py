@@ -50,12 +50,10 @@ def log_cycle(rec: rr.RecordingStream, scenario, replay) -> None:
     segments = replay.segments
     stops = scenario.problem.stops
     time = np.asarray(replay.time, dtype=float)
-    carried = np.zeros(time.shape)
+    carried = scenario.problem.payload_at(replay.x, time)
     move = np.zeros(time.shape)
     for s in segments:
-        at = time >= s.start
-        carried[at] = s.payload
-        move[at] = s.index + 1 if s.kind == "move" else 0
+        move[time >= s.start] = s.index + 1 if s.kind == "move" else 0
     t = duration_column("time", time)
     log_series(rec, "cycle/payload", [t], carried, "payload [kg]", ORANGE, width=_WIDTH)
     log_series(rec, "cycle/move", [t], move, "move", BLUE, width=_WIDTH)
